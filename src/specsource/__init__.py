@@ -1,0 +1,46 @@
+"""specsource: images to ray source files (TracePro, Zemax OpticStudio, native .npy).
+
+The top level is light: heavy modules load on first use of a name.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from specsource._version import __version__
+
+__all__ = [
+    "ConvertConfig",
+    "Image",
+    "RayBatch",
+    "Scene",
+    "Target",
+    "__version__",
+    "convert",
+    "read_image",
+    "read_rays",
+]
+
+_LAZY = {
+    "ConvertConfig": "specsource.config",
+    "Image": "specsource.imaging.image",
+    "RayBatch": "specsource.rays",
+    "Scene": "specsource.geometry",
+    "Target": "specsource.geometry",
+    "convert": "specsource.source",
+    "read_image": "specsource.imaging.decode",
+    "read_rays": "specsource.formats",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'specsource' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -1,0 +1,171 @@
+"""``specsource convert IMAGE -o OUT``: image → ray source file."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+__all__ = ["convert_command", "run_convert"]
+
+Triple = Annotated[str | None, typer.Option(metavar="X,Y,Z")]
+
+_GEOMETRY = "Geometry (mm)"
+_RAYS = "Rays"
+
+
+def convert_command(
+    image: Annotated[Path, typer.Argument(help="Image file (PNG, JPEG, BMP, GIF, TIFF, HDR, EXR).")],
+    output: Annotated[
+        Path,
+        typer.Option("--output", "-o", help="Ray file to write (.txt TracePro, .sdf/.dat Zemax, .npy native)."),
+    ],
+    config: Annotated[
+        Path | None, typer.Option("--config", help="TOML file of options (keys = option names without --).")
+    ] = None,
+    mode: Annotated[str | None, typer.Option(help="Conversion mode: rgb3 (the manual's three colours).")] = None,
+    format: Annotated[
+        str | None, typer.Option("--format", help="tracepro | zemax | npy (default: from the suffix).")
+    ] = None,
+    scene_width: Annotated[
+        float | None, typer.Option(help="Scene width W, mm (default 3000).", rich_help_panel=_GEOMETRY)
+    ] = None,
+    scene_height: Annotated[
+        float | None,
+        typer.Option(help="Scene height H, mm (default: W × image aspect, square pixels).", rich_help_panel=_GEOMETRY),
+    ] = None,
+    scene_origin: Annotated[
+        str | None,
+        typer.Option(metavar="X,Y,Z", help="Scene centre, mm (default 0,0,-10000).", rich_help_panel=_GEOMETRY),
+    ] = None,
+    scene_normal: Annotated[
+        str | None, typer.Option(metavar="X,Y,Z", help="Scene normal (default 0,0,1).", rich_help_panel=_GEOMETRY)
+    ] = None,
+    scene_up: Annotated[
+        str | None,
+        typer.Option(metavar="X,Y,Z", help="Up direction in the scene (default 0,1,0).", rich_help_panel=_GEOMETRY),
+    ] = None,
+    target: Annotated[
+        str | None, typer.Option(help="Target shape: circle | rectangle (default circle).", rich_help_panel=_GEOMETRY)
+    ] = None,
+    target_center: Annotated[
+        str | None, typer.Option(metavar="X,Y,Z", help="Target centre, mm (default 0,0,8).", rich_help_panel=_GEOMETRY)
+    ] = None,
+    target_normal: Annotated[
+        str | None, typer.Option(metavar="X,Y,Z", help="Target normal (default 0,0,1).", rich_help_panel=_GEOMETRY)
+    ] = None,
+    target_up: Annotated[
+        str | None,
+        typer.Option(metavar="X,Y,Z", help="Target up, rectangle only (default 0,1,0).", rich_help_panel=_GEOMETRY),
+    ] = None,
+    target_radius: Annotated[
+        float | None, typer.Option(help="Circle radius, mm (default 50).", rich_help_panel=_GEOMETRY)
+    ] = None,
+    target_width: Annotated[float | None, typer.Option(help="Rectangle width, mm.", rich_help_panel=_GEOMETRY)] = None,
+    target_height: Annotated[float | None, typer.Option(help="Rectangle height, mm.", rich_help_panel=_GEOMETRY)] = None,
+    rays_per_pixel: Annotated[
+        int | None,
+        typer.Option(help="M: rays per pixel and channel at code value 255 (default 10).", rich_help_panel=_RAYS),
+    ] = None,
+    wavelengths_nm: Annotated[
+        str | None,
+        typer.Option(metavar="R,G,B", help="Wavelengths of the three colours, nm (default 611,549,464).", rich_help_panel=_RAYS),
+    ] = None,
+    weights: Annotated[
+        str | None, typer.Option(metavar="R,G,B", help="Flux weights of the colours (default 1,1,1).", rich_help_panel=_RAYS)
+    ] = None,
+    luminance_scale: Annotated[
+        float | None, typer.Option(help="k in L(C) = k·(C/255)^γ + L0 (default 1).", rich_help_panel=_RAYS)
+    ] = None,
+    luminance_gamma: Annotated[float | None, typer.Option(help="γ (default 1).", rich_help_panel=_RAYS)] = None,
+    luminance_offset: Annotated[float | None, typer.Option(help="L0 (default 0).", rich_help_panel=_RAYS)] = None,
+    seed: Annotated[
+        int | None, typer.Option(help="Seed (default: drawn and recorded in the sidecar).", rich_help_panel=_RAYS)
+    ] = None,
+    frame: Annotated[int, typer.Option(help="Frame of an animated GIF (0-based).")] = 0,
+    chunk_rays: Annotated[int | None, typer.Option(help="Rays per chunk (memory bound; output does not depend on it).")] = None,
+    description: Annotated[str | None, typer.Option(help="Text for the file header.")] = None,
+    json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object describing what was written.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors.")] = False,
+) -> None:
+    """Convert an image into a ray source file aimed at the target aperture."""
+    options = {
+        "mode": mode,
+        "format": format,
+        "scene-width": scene_width,
+        "scene-height": scene_height,
+        "scene-origin": scene_origin,
+        "scene-normal": scene_normal,
+        "scene-up": scene_up,
+        "target": target,
+        "target-center": target_center,
+        "target-normal": target_normal,
+        "target-up": target_up,
+        "target-radius": target_radius,
+        "target-width": target_width,
+        "target-height": target_height,
+        "rays-per-pixel": rays_per_pixel,
+        "wavelengths-nm": wavelengths_nm,
+        "weights": weights,
+        "luminance-scale": luminance_scale,
+        "luminance-gamma": luminance_gamma,
+        "luminance-offset": luminance_offset,
+        "seed": seed,
+        "chunk-rays": chunk_rays,
+        "description": description,
+    }
+    run_convert(image, output, options, config_path=config, frame=frame, json_output=json_output, quiet=quiet)
+
+
+def run_convert(
+    image: Path,
+    output: Path,
+    options: dict[str, object],
+    *,
+    config_path: Path | None = None,
+    frame: int = 0,
+    json_output: bool = False,
+    quiet: bool = False,
+) -> object:
+    """Merge TOML and command-line options, convert, and report (shared with ``demo``)."""
+    from specsource.cli._common import print_json, progress_bar
+    from specsource.config import build_config, load_toml
+    from specsource.source import convert
+
+    merged: dict[str, object] = {}
+    if config_path is not None:
+        merged.update(load_toml(config_path))
+    merged.update({k: v for k, v in options.items() if v is not None})
+    cfg = build_config(merged)
+
+    def on_plan(plan: object) -> None:
+        if not (quiet or json_output):
+            counts = ", ".join(f"{wl:g} nm: {n}" for wl, n in plan.rays_per_wavelength.items())  # type: ignore[attr-defined]
+            print(
+                f"generating {plan.n_rays} rays ({counts}); about {plan.estimated_bytes / 1e6:.1f} MB",  # type: ignore[attr-defined]
+                file=sys.stderr,
+            )
+
+    with progress_bar("writing rays", enabled=not quiet) as progress:
+        result = convert(image, output, cfg, frame=frame, on_plan=on_plan, progress=progress)
+    if json_output:
+        print_json(
+            {
+                "path": str(result.path),
+                "sidecar": str(result.sidecar),
+                "format": result.format,
+                "n_rays": result.n_rays,
+                "total_flux": result.total_flux,
+                "seed": result.seed,
+                "rays_per_wavelength": {f"{k:g}": v for k, v in result.rays_per_wavelength.items()},
+                "seconds": result.seconds,
+            }
+        )
+    elif not quiet:
+        print(
+            f"wrote {result.path} ({result.format}): {result.n_rays} rays, total flux {result.total_flux:.6g} W, "
+            f"seed {result.seed}, {result.seconds:.2f} s"
+        )
+    return result

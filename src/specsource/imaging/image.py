@@ -1,0 +1,131 @@
+"""The decoded image type every later stage consumes: :class:`Image`."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from specsource.errors import SpecsourceWarning
+
+__all__ = ["Image"]
+
+
+@dataclass(frozen=True, eq=False)
+class Image:
+    """A decoded image frame, pixels at their stored depth, with its file metadata.
+
+    Parameters
+    ----------
+    path
+        The file it came from (``"<memory>"`` for images built in code).
+    format
+        OpenImageIO's format name (``"png"``, ``"jpeg"``, ``"bmp"``, ``"gif"``,
+        ``"tiff"``, ``"hdr"``, ``"openexr"``...).
+    pixels : (H, W, C) ndarray
+        Pixel values as stored: ``uint8`` or ``uint16`` code values, or
+        ``float32`` for half and float files (half is widened on read).
+    channel_names
+        One name per channel (``"R", "G", "B", "A"``, or ``"Y"`` for grey).
+    bit_depth
+        Bits per stored sample: 8, 16 (integer or half) or 32 (float).
+    is_float
+        Whether the samples are floating point.
+    frames
+        How many frames (sub-images) the file holds.
+    frame
+        Which of them this is (0-based).
+    metadata
+        File attributes as OpenImageIO reports them (``ICCProfile`` bytes,
+        ``oiio:ColorSpace``, ``oiio:Gamma``, ``CICP``, ``chromaticities``...).
+    """
+
+    path: str
+    format: str
+    pixels: np.ndarray
+    channel_names: tuple[str, ...]
+    bit_depth: int
+    is_float: bool
+    frames: int = 1
+    frame: int = 0
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.pixels.ndim != 3:
+            raise ValueError(f"Image.pixels: expected (H, W, C), got shape {self.pixels.shape}")
+        if len(self.channel_names) != self.pixels.shape[2]:
+            raise ValueError(
+                f"Image.channel_names: {len(self.channel_names)} names for "
+                f"{self.pixels.shape[2]} channels"
+            )
+
+    @property
+    def height(self) -> int:
+        """Rows (pixels)."""
+        return int(self.pixels.shape[0])
+
+    @property
+    def width(self) -> int:
+        """Columns (pixels)."""
+        return int(self.pixels.shape[1])
+
+    @property
+    def channels(self) -> int:
+        """Number of channels."""
+        return int(self.pixels.shape[2])
+
+    @property
+    def alpha_index(self) -> int | None:
+        """Index of the alpha channel, or None."""
+        for i, name in enumerate(self.channel_names):
+            if name.upper() in ("A", "ALPHA"):
+                return i
+        return None
+
+    def colour_channels(self) -> np.ndarray:
+        """The three colour channels ``(H, W, 3)`` at stored depth (grey is replicated)."""
+        alpha = self.alpha_index
+        idx = [i for i in range(self.channels) if i != alpha]
+        if len(idx) >= 3:
+            return self.pixels[..., idx[:3]]
+        if len(idx) == 1:
+            return np.repeat(self.pixels[..., idx[:1]], 3, axis=2)
+        if len(idx) == 2:  # e.g. luminance + something: take the first as grey
+            return np.repeat(self.pixels[..., idx[:1]], 3, axis=2)
+        raise ValueError(f"{self.path}: no colour channels in {self.channel_names}")
+
+    def alpha(self) -> np.ndarray | None:
+        """Alpha as float in [0, 1], shape ``(H, W)``, or None when the image has none."""
+        a = self.alpha_index
+        if a is None:
+            return None
+        return _normalised(self.pixels[..., a], self.is_float)
+
+    def code_values_8bit(self) -> np.ndarray:
+        """Colour channels as 8-bit code values ``(H, W, 3)`` uint8, as the manual uses them.
+
+        8-bit files are returned as stored.  Other depths are rescaled to 0-255
+        (16-bit: ``round(C / 257)``; float: ``round(255 * clip(v, 0, 1))``) with a
+        :class:`~specsource.errors.SpecsourceWarning`.
+        """
+        rgb = self.colour_channels()
+        if rgb.dtype == np.uint8:
+            return np.ascontiguousarray(rgb)
+        warnings.warn(
+            f"{self.path}: {self.bit_depth}-bit {'float' if self.is_float else 'integer'} "
+            "samples rescaled to 8-bit code values 0-255 for rgb3 mode",
+            SpecsourceWarning,
+            stacklevel=2,
+        )
+        if rgb.dtype == np.uint16:
+            return ((rgb.astype(np.uint32) * 2 + 257) // 514).astype(np.uint8)
+        v = np.nan_to_num(rgb.astype(np.float64), nan=0.0, posinf=1.0, neginf=0.0)
+        return np.rint(np.clip(v, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+def _normalised(values: np.ndarray, is_float: bool) -> np.ndarray:
+    if is_float:
+        return np.clip(values.astype(np.float32), 0.0, 1.0)
+    return values.astype(np.float32) / float(np.iinfo(values.dtype).max)
