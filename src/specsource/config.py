@@ -35,12 +35,13 @@ DEFAULT_WAVELENGTHS_NM = (611.0, 549.0, 464.0)
 
 
 def _number(value: Any, option: str, *, positive: bool = False, integer: bool = False) -> float:
+    what = "a positive number" if positive else "a number"
     if isinstance(value, bool):
-        raise OptionError(option, f"expected a number, got {value!r}")
+        raise OptionError(option, f"expected {what}, got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise OptionError(option, f"expected a number, got {value!r}") from None
+        raise OptionError(option, f"expected {what}, got {value!r}") from None
     if not math.isfinite(v):
         raise OptionError(option, f"expected a finite number, got {value!r}")
     if integer and v != int(v):
@@ -98,9 +99,13 @@ class Rgb3Options:
         if any(x < 0 for x in w):
             raise OptionError("--weights", f"expected non-negative weights, got {w}")
         object.__setattr__(self, "weights", w)
-        object.__setattr__(self, "luminance_scale", _number(self.luminance_scale, "--luminance-scale"))
         object.__setattr__(
-            self, "luminance_gamma", _number(self.luminance_gamma, "--luminance-gamma", positive=True)
+            self, "luminance_scale", _number(self.luminance_scale, "--luminance-scale")
+        )
+        object.__setattr__(
+            self,
+            "luminance_gamma",
+            _number(self.luminance_gamma, "--luminance-gamma", positive=True),
         )
         object.__setattr__(
             self, "luminance_offset", _number(self.luminance_offset, "--luminance-offset")
@@ -143,7 +148,11 @@ class SceneSpec:
         if w is None:
             w = float(h) / aspect
         return Scene(
-            width_mm=float(w), height_mm=float(h), origin_mm=self.origin_mm, normal=self.normal, up=self.up
+            width_mm=float(w),
+            height_mm=float(h),
+            origin_mm=self.origin_mm,
+            normal=self.normal,
+            up=self.up,
         )
 
 
@@ -187,12 +196,16 @@ class ConvertConfig:
         if self.seed is not None:
             s = _number(self.seed, "--seed", integer=True)
             if s < 0:
-                raise OptionError("--seed", f"expected a non-negative whole number, got {self.seed!r}")
+                raise OptionError(
+                    "--seed", f"expected a non-negative whole number, got {self.seed!r}"
+                )
             object.__setattr__(self, "seed", int(s))
         c = _number(self.chunk_rays, "--chunk-rays", positive=True, integer=True)
         object.__setattr__(self, "chunk_rays", int(c))
         if self.units != "radiometric":
-            raise OptionError("--units", f"expected radiometric in {self.mode} mode, got {self.units!r}")
+            raise OptionError(
+                "--units", f"expected radiometric in {self.mode} mode, got {self.units!r}"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """The options as a JSON/TOML-friendly mapping keyed by option name."""

@@ -120,9 +120,7 @@ class Scene:
     origin_mm: Vector = (0.0, 0.0, -10000.0)
     normal: Vector = (0.0, 0.0, 1.0)
     up: Vector = (0.0, 1.0, 0.0)
-    _frame: tuple[np.ndarray, np.ndarray, np.ndarray] = field(
-        init=False, repr=False, compare=False
-    )
+    _frame: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "width_mm", _positive(self.width_mm, "--scene-width"))
@@ -213,17 +211,20 @@ class Target:
     radius_mm: float | None = None
     width_mm: float | None = None
     height_mm: float | None = None
-    _frame: tuple[np.ndarray, np.ndarray, np.ndarray] = field(
-        init=False, repr=False, compare=False
-    )
+    _frame: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.shape not in ("circle", "rectangle"):
             raise OptionError("--target", f"expected circle or rectangle, got {self.shape!r}")
         if self.shape == "circle":
-            for name, value in (("--target-width", self.width_mm), ("--target-height", self.height_mm)):
+            for name, value in (
+                ("--target-width", self.width_mm),
+                ("--target-height", self.height_mm),
+            ):
                 if value is not None:
-                    raise OptionError(name, "applies to --target rectangle only; a circle takes --target-radius")
+                    raise OptionError(
+                        name, "applies to --target rectangle only; a circle takes --target-radius"
+                    )
             radius = 50.0 if self.radius_mm is None else self.radius_mm
             object.__setattr__(self, "radius_mm", _positive(radius, "--target-radius"))
         else:

@@ -126,7 +126,9 @@ def convert(
 
     start = time.perf_counter()
     if config is not None and options:
-        raise OptionError(f"--{next(iter(options)).replace('_', '-')}", "give a config or options, not both")
+        raise OptionError(
+            f"--{next(iter(options)).replace('_', '-')}", "give a config or options, not both"
+        )
     if config is None:
         config = build_config(options)
     output = Path(output)
@@ -154,9 +156,19 @@ def convert(
             )
         )
 
-    description = config.description or f"specsource {__version__} {config.mode}: {Path(img.path).name}"
+    description = (
+        config.description or f"specsource {__version__} {config.mode}: {Path(img.path).name}"
+    )
     rays = shuffled(
-        iter_rgb3_rays(plan, scene, config.target, config.rgb3, seed=seed, chunk_rays=config.chunk_rays, frame=frame),
+        iter_rgb3_rays(
+            plan,
+            scene,
+            config.target,
+            config.rgb3,
+            seed=seed,
+            chunk_rays=config.chunk_rays,
+            frame=frame,
+        ),
         plan.n_rays,
         seed=seed,
         frame=frame,

@@ -17,77 +17,145 @@ _RAYS = "Rays"
 
 
 def convert_command(
-    image: Annotated[Path, typer.Argument(help="Image file (PNG, JPEG, BMP, GIF, TIFF, HDR, EXR).")],
+    image: Annotated[
+        Path, typer.Argument(help="Image file (PNG, JPEG, BMP, GIF, TIFF, HDR, EXR).")
+    ],
     output: Annotated[
         Path,
-        typer.Option("--output", "-o", help="Ray file to write (.txt TracePro, .sdf/.dat Zemax, .npy native)."),
+        typer.Option(
+            "--output",
+            "-o",
+            help="Ray file to write (.txt TracePro, .sdf/.dat Zemax, .npy native).",
+        ),
     ],
     config: Annotated[
-        Path | None, typer.Option("--config", help="TOML file of options (keys = option names without --).")
+        Path | None,
+        typer.Option("--config", help="TOML file of options (keys = option names without --)."),
     ] = None,
-    mode: Annotated[str | None, typer.Option(help="Conversion mode: rgb3 (the manual's three colours).")] = None,
+    mode: Annotated[
+        str | None, typer.Option(help="Conversion mode: rgb3 (the manual's three colours).")
+    ] = None,
     format: Annotated[
-        str | None, typer.Option("--format", help="tracepro | zemax | npy (default: from the suffix).")
+        str | None,
+        typer.Option("--format", help="tracepro | zemax | npy (default: from the suffix)."),
     ] = None,
     scene_width: Annotated[
-        float | None, typer.Option(help="Scene width W, mm (default 3000).", rich_help_panel=_GEOMETRY)
+        float | None,
+        typer.Option(help="Scene width W, mm (default 3000).", rich_help_panel=_GEOMETRY),
     ] = None,
     scene_height: Annotated[
         float | None,
-        typer.Option(help="Scene height H, mm (default: W × image aspect, square pixels).", rich_help_panel=_GEOMETRY),
+        typer.Option(
+            help="Scene height H, mm (default: W × image aspect, square pixels).",
+            rich_help_panel=_GEOMETRY,
+        ),
     ] = None,
     scene_origin: Annotated[
         str | None,
-        typer.Option(metavar="X,Y,Z", help="Scene centre, mm (default 0,0,-10000).", rich_help_panel=_GEOMETRY),
+        typer.Option(
+            metavar="X,Y,Z",
+            help="Scene centre, mm (default 0,0,-10000).",
+            rich_help_panel=_GEOMETRY,
+        ),
     ] = None,
     scene_normal: Annotated[
-        str | None, typer.Option(metavar="X,Y,Z", help="Scene normal (default 0,0,1).", rich_help_panel=_GEOMETRY)
+        str | None,
+        typer.Option(
+            metavar="X,Y,Z", help="Scene normal (default 0,0,1).", rich_help_panel=_GEOMETRY
+        ),
     ] = None,
     scene_up: Annotated[
         str | None,
-        typer.Option(metavar="X,Y,Z", help="Up direction in the scene (default 0,1,0).", rich_help_panel=_GEOMETRY),
+        typer.Option(
+            metavar="X,Y,Z",
+            help="Up direction in the scene (default 0,1,0).",
+            rich_help_panel=_GEOMETRY,
+        ),
     ] = None,
     target: Annotated[
-        str | None, typer.Option(help="Target shape: circle | rectangle (default circle).", rich_help_panel=_GEOMETRY)
+        str | None,
+        typer.Option(
+            help="Target shape: circle | rectangle (default circle).", rich_help_panel=_GEOMETRY
+        ),
     ] = None,
     target_center: Annotated[
-        str | None, typer.Option(metavar="X,Y,Z", help="Target centre, mm (default 0,0,8).", rich_help_panel=_GEOMETRY)
+        str | None,
+        typer.Option(
+            metavar="X,Y,Z", help="Target centre, mm (default 0,0,8).", rich_help_panel=_GEOMETRY
+        ),
     ] = None,
     target_normal: Annotated[
-        str | None, typer.Option(metavar="X,Y,Z", help="Target normal (default 0,0,1).", rich_help_panel=_GEOMETRY)
+        str | None,
+        typer.Option(
+            metavar="X,Y,Z", help="Target normal (default 0,0,1).", rich_help_panel=_GEOMETRY
+        ),
     ] = None,
     target_up: Annotated[
         str | None,
-        typer.Option(metavar="X,Y,Z", help="Target up, rectangle only (default 0,1,0).", rich_help_panel=_GEOMETRY),
+        typer.Option(
+            metavar="X,Y,Z",
+            help="Target up, rectangle only (default 0,1,0).",
+            rich_help_panel=_GEOMETRY,
+        ),
     ] = None,
     target_radius: Annotated[
-        float | None, typer.Option(help="Circle radius, mm (default 50).", rich_help_panel=_GEOMETRY)
+        float | None,
+        typer.Option(help="Circle radius, mm (default 50).", rich_help_panel=_GEOMETRY),
     ] = None,
-    target_width: Annotated[float | None, typer.Option(help="Rectangle width, mm.", rich_help_panel=_GEOMETRY)] = None,
-    target_height: Annotated[float | None, typer.Option(help="Rectangle height, mm.", rich_help_panel=_GEOMETRY)] = None,
+    target_width: Annotated[
+        float | None, typer.Option(help="Rectangle width, mm.", rich_help_panel=_GEOMETRY)
+    ] = None,
+    target_height: Annotated[
+        float | None, typer.Option(help="Rectangle height, mm.", rich_help_panel=_GEOMETRY)
+    ] = None,
     rays_per_pixel: Annotated[
         int | None,
-        typer.Option(help="M: rays per pixel and channel at code value 255 (default 10).", rich_help_panel=_RAYS),
+        typer.Option(
+            help="M: rays per pixel and channel at code value 255 (default 10).",
+            rich_help_panel=_RAYS,
+        ),
     ] = None,
     wavelengths_nm: Annotated[
         str | None,
-        typer.Option(metavar="R,G,B", help="Wavelengths of the three colours, nm (default 611,549,464).", rich_help_panel=_RAYS),
+        typer.Option(
+            metavar="R,G,B",
+            help="Wavelengths of the three colours, nm (default 611,549,464).",
+            rich_help_panel=_RAYS,
+        ),
     ] = None,
     weights: Annotated[
-        str | None, typer.Option(metavar="R,G,B", help="Flux weights of the colours (default 1,1,1).", rich_help_panel=_RAYS)
+        str | None,
+        typer.Option(
+            metavar="R,G,B",
+            help="Flux weights of the colours (default 1,1,1).",
+            rich_help_panel=_RAYS,
+        ),
     ] = None,
     luminance_scale: Annotated[
-        float | None, typer.Option(help="k in L(C) = k·(C/255)^γ + L0 (default 1).", rich_help_panel=_RAYS)
+        float | None,
+        typer.Option(help="k in L(C) = k·(C/255)^γ + L0 (default 1).", rich_help_panel=_RAYS),
     ] = None,
-    luminance_gamma: Annotated[float | None, typer.Option(help="γ (default 1).", rich_help_panel=_RAYS)] = None,
-    luminance_offset: Annotated[float | None, typer.Option(help="L0 (default 0).", rich_help_panel=_RAYS)] = None,
+    luminance_gamma: Annotated[
+        float | None, typer.Option(help="γ (default 1).", rich_help_panel=_RAYS)
+    ] = None,
+    luminance_offset: Annotated[
+        float | None, typer.Option(help="L0 (default 0).", rich_help_panel=_RAYS)
+    ] = None,
     seed: Annotated[
-        int | None, typer.Option(help="Seed (default: drawn and recorded in the sidecar).", rich_help_panel=_RAYS)
+        int | None,
+        typer.Option(
+            help="Seed (default: drawn and recorded in the sidecar).", rich_help_panel=_RAYS
+        ),
     ] = None,
     frame: Annotated[int, typer.Option(help="Frame of an animated GIF (0-based).")] = 0,
-    chunk_rays: Annotated[int | None, typer.Option(help="Rays per chunk (memory bound; output does not depend on it).")] = None,
+    chunk_rays: Annotated[
+        int | None,
+        typer.Option(help="Rays per chunk (memory bound; output does not depend on it)."),
+    ] = None,
     description: Annotated[str | None, typer.Option(help="Text for the file header.")] = None,
-    json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object describing what was written.")] = False,
+    json_output: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object describing what was written.")
+    ] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors.")] = False,
 ) -> None:
     """Convert an image into a ray source file aimed at the target aperture."""
@@ -116,7 +184,15 @@ def convert_command(
         "chunk-rays": chunk_rays,
         "description": description,
     }
-    run_convert(image, output, options, config_path=config, frame=frame, json_output=json_output, quiet=quiet)
+    run_convert(
+        image,
+        output,
+        options,
+        config_path=config,
+        frame=frame,
+        json_output=json_output,
+        quiet=quiet,
+    )
 
 
 def run_convert(

@@ -18,15 +18,20 @@ def examples_dir() -> Path:
             return candidate
     from specsource.errors import SpecsourceError
 
-    raise SpecsourceError("the bundled example data/examples/colorchecker.png is missing from this installation")
+    raise SpecsourceError(
+        "the bundled example data/examples/colorchecker.png is missing from this installation"
+    )
 
 
 def demo_command(
-    output_dir: Annotated[Path, typer.Option("--output-dir", help="Where to write the demo's ray files.")] = Path(
-        "specsource-demo"
-    ),
+    output_dir: Annotated[
+        Path, typer.Option("--output-dir", help="Where to write the demo's ray files.")
+    ] = Path("specsource-demo"),
     full: Annotated[
-        bool, typer.Option("--full/--quick", help="Also write the manual's 150-rays-per-pixel file (about 90 MB).")
+        bool,
+        typer.Option(
+            "--full/--quick", help="Also write the manual's 150-rays-per-pixel file (about 90 MB)."
+        ),
     ] = True,
 ) -> None:
     """Run the manual's walkthrough: the Source Wizard values on the bundled 150 × 100 image."""
@@ -37,12 +42,21 @@ def demo_command(
     config = examples / "manual_example.toml"
     output_dir.mkdir(parents=True, exist_ok=True)
     print(f"image   {image} (150 x 100 pixels: the ColorChecker from measured reflectances)")
-    print(f"wizard  {config}: scene 3000 x 2000 mm at (0,0,-10000), circular target r = 50 mm at (0,0,8)")
+    print(
+        f"wizard  {config}: scene 3000 x 2000 mm at (0,0,-10000), circular target r = 50 mm at (0,0,8)"
+    )
     print("step 1  one ray per pixel, TracePro text (the manual: at most 45,000 rays)")
     first = run_convert(image, output_dir / "TestBitmapOneRayPerPixel.txt", {}, config_path=config)
     if full:
-        print("step 2  150 rays per pixel, Zemax OpticStudio binary (the manual: about 2.7 million rays)")
-        run_convert(
-            image, output_dir / "TestBitmap150RaysPerPixel.sdf", {"rays-per-pixel": 150}, config_path=config
+        print(
+            "step 2  150 rays per pixel, Zemax OpticStudio binary (the manual: about 2.7 million rays)"
         )
-    print(f"done: insert the files as a file source at (0,0,0); `specsource inspect {first.path}` describes one")  # type: ignore[attr-defined]
+        run_convert(
+            image,
+            output_dir / "TestBitmap150RaysPerPixel.sdf",
+            {"rays-per-pixel": 150},
+            config_path=config,
+        )
+    print(
+        f"done: insert the files as a file source at (0,0,0); `specsource inspect {first.path}` describes one"
+    )  # type: ignore[attr-defined]

@@ -75,7 +75,9 @@ def ray_file_info(path: Path, *, format: str | None = None) -> dict[str, Any]:
 
 def inspect_command(
     rayfile: Annotated[Path, typer.Argument(help="Ray file (.txt, .sdf, .dat, .npy).")],
-    format: Annotated[str | None, typer.Option("--format", help="tracepro | zemax | npy (default: sniffed).")] = None,
+    format: Annotated[
+        str | None, typer.Option("--format", help="tracepro | zemax | npy (default: sniffed).")
+    ] = None,
     json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Describe a ray file: format, ray count, total flux, wavelengths, bounding box."""
@@ -91,10 +93,17 @@ def inspect_command(
     print(f"total flux  {info['total_flux']:.6g} {'lm' if info['units'] == 'photometric' else 'W'}")
     wl = info["wavelengths_nm"]
     if "counts" in wl:
-        print(f"wavelengths {wl['histogram_edges_nm'][0]:g}–{wl['histogram_edges_nm'][-1]:g} nm (histogram)")
+        print(
+            f"wavelengths {wl['histogram_edges_nm'][0]:g}–{wl['histogram_edges_nm'][-1]:g} nm (histogram)"
+        )
     else:
         print("wavelengths " + ", ".join(f"{k} nm: {v}" for k, v in wl.items()))
     box = info["bbox_mm"]
     if box["min"] is not None:
-        print("bbox (mm)   " + " .. ".join("(" + ", ".join(f"{v:.4g}" for v in c) + ")" for c in (box["min"], box["max"])))
+        print(
+            "bbox (mm)   "
+            + " .. ".join(
+                "(" + ", ".join(f"{v:.4g}" for v in c) + ")" for c in (box["min"], box["max"])
+            )
+        )
     print(f"sidecar     {'yes' if info['sidecar'] else 'no'}")

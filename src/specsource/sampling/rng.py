@@ -35,7 +35,9 @@ def resolve_seed(seed: int | None) -> int:
     return int(seed)
 
 
-def block_rng(seed: int, purpose: Purpose, block_y: int, block_x: int, *, frame: int = 0) -> np.random.Generator:
+def block_rng(
+    seed: int, purpose: Purpose, block_y: int, block_x: int, *, frame: int = 0
+) -> np.random.Generator:
     """The generator of one block and purpose.
 
     Parameters
@@ -49,5 +51,7 @@ def block_rng(seed: int, purpose: Purpose, block_y: int, block_x: int, *, frame:
     frame
         Video frame index (0 for stills).
     """
-    ss = np.random.SeedSequence(seed, spawn_key=(int(purpose), int(frame), int(block_y), int(block_x)))
+    ss = np.random.SeedSequence(
+        seed, spawn_key=(int(purpose), int(frame), int(block_y), int(block_x))
+    )
     return np.random.Generator(np.random.PCG64(ss))

@@ -1,0 +1,1 @@
+"""specsource.bench."""

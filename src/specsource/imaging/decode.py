@@ -1,0 +1,708 @@
+"""Decode image files into :class:`~specsource.imaging.image.Image` with OpenImageIO.
+
+Still images (PNG, JPEG, BMP, GIF, TIFF, Radiance HDR, OpenEXR, and whatever else the
+OpenImageIO wheel reads) are decoded with ``ImageInput`` at their stored depth:
+``uint8`` and ``uint16`` stay integer, half and float become ``float32``.
+
+OpenImageIO never raises on a bad file, so every return value and every error
+string is checked here (``research/io_and_optics.md`` §2.6):
+
+- the file is checked to exist, be a regular file, be readable and be non-empty;
+- ``ImageInput.open`` returning ``None`` is an error;
+- the size in the header is checked against a pixel budget and a memory budget
+  *before* any pixel is read; a GIF's screen size is checked from the file's first
+  bytes even before opening, because OpenImageIO's GIF reader allocates its canvas in
+  ``open``; and OpenImageIO's own ``limits:imagesize_MB`` is set from the memory budget
+  while the file is opened, as a second line of defence;
+- ``read_image`` returning ``None`` is an error even with an empty message, and a
+  non-empty error after a successful read (e.g. JPEG's "Premature end of JPEG
+  file") means truncated or corrupt data and is rejected;
+- ``UnicodeDecodeError`` from error strings and attributes, and ``MemoryError``,
+  are caught (OpenImageIO 3.2 hands undecodable header text over as lone surrogates
+  rather than raising; those become U+FFFD);
+- OpenImageIO's global error message is cleared before and after every call, so one
+  failed read never colours the next.
+
+Every failure is an :class:`~specsource.errors.ImageError` with a one-line message
+that names the file.
+"""
+
+from __future__ import annotations
+
+import operator
+import os
+import re
+import stat
+import struct
+import threading
+import warnings
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from specsource.errors import ImageError, SpecsourceWarning
+from specsource.imaging.image import Image
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+__all__ = [
+    "DEFAULT_MAX_BYTES",
+    "DEFAULT_MAX_PIXELS",
+    "ImageInfo",
+    "probe_image",
+    "read_image",
+]
+
+#: Largest image :func:`read_image` decodes by default, in pixels (16384 x 16384).
+DEFAULT_MAX_PIXELS: int = 1 << 28
+
+#: Largest decoded pixel array :func:`read_image` allows by default, in bytes (4 GiB).
+DEFAULT_MAX_BYTES: int = 1 << 32
+
+#: The formats named in messages (OpenImageIO reads a few more).
+_EXPECTED = "PNG, JPEG, BMP, GIF, TIFF, HDR, EXR"
+
+_NOT_READABLE = f"not a readable image ({_EXPECTED})"
+
+#: Suffixes of video containers; video input comes in a later release.
+_VIDEO_SUFFIXES = frozenset(
+    {".mov", ".mp4", ".m4v", ".avi", ".mkv", ".webm", ".mpg", ".mpeg", ".mxf", ".wmv", ".flv"}
+)
+
+#: OpenImageIO readers that do not read a picture from the file.
+_REFUSED_FORMATS = {
+    "null": "OpenImageIO's 'null' reader (a blank image, whatever the file holds) is refused",
+}
+
+#: Attributes that colour management needs, kept with their native types.
+_COLOUR_KEYS = (
+    "ICCProfile",
+    "oiio:ColorSpace",
+    "oiio:Gamma",
+    "CICP",
+    "chromaticities",
+    "colorInteropID",
+    "whiteLuminance",
+    "oiio:UnassociatedAlpha",
+)
+
+#: Longest non-byte array attribute copied into ``metadata`` (longer ones are dropped).
+_MAX_ARRAY_ATTRIBUTE = 4096
+
+# OpenImageIO's limits are process-wide attributes: they are changed and restored under
+# this lock, which also serialises opening and seeking (the steps that check the limits).
+_LIMITS_LOCK = threading.Lock()
+
+_END_OF_SUBIMAGES = re.compile(r"(could not seek to subimage \d+\s*)*")
+
+_OIIO_SIZE_LIMIT = re.compile(r"Uncompressed image size .* exceeds the .* limit", re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class ImageInfo:
+    """What an image file's header says, without decoding its pixels.
+
+    Parameters
+    ----------
+    path
+        The file.
+    format
+        OpenImageIO's format name (``"png"``, ``"jpeg"``, ``"openexr"``...).
+    width, height
+        Size of the first frame in pixels.
+    channels
+        Number of channels of the first frame.
+    channel_names
+        One name per channel, as :func:`read_image` names them (``"Y"`` for grey,
+        ``"A"`` for alpha).
+    bit_depth
+        Bits per stored sample: 8, 16 (integer or half) or 32 (float).
+    is_float
+        Whether :func:`read_image` returns floating-point samples.
+    frames
+        Number of frames (sub-images: GIF frames, TIFF pages, EXR parts).
+    metadata
+        The first frame's attributes, as in :attr:`Image.metadata`.
+    """
+
+    path: str
+    format: str
+    width: int
+    height: int
+    channels: int
+    channel_names: tuple[str, ...]
+    bit_depth: int
+    is_float: bool
+    frames: int = 1
+    metadata: dict[str, Any] = field(default_factory=dict, compare=False)
+
+
+def read_image(
+    path: str | os.PathLike[str],
+    *,
+    frame: int = 0,
+    max_pixels: int = DEFAULT_MAX_PIXELS,
+    max_bytes: int = DEFAULT_MAX_BYTES,
+) -> Image:
+    """Decode one frame of an image file at its stored depth.
+
+    Parameters
+    ----------
+    path
+        The image file (PNG 8/16-bit, JPEG, BMP, GIF, TIFF 8/16-bit/half/float,
+        Radiance HDR, OpenEXR half/float; other formats OpenImageIO reads work too).
+    frame
+        Which frame (sub-image) to read, 0-based: a GIF animation frame, a TIFF page
+        or an EXR part.
+    max_pixels
+        Pixel budget: images whose header claims more than ``max_pixels`` pixels
+        (width x height) are refused before any pixel is decoded.
+    max_bytes
+        Memory budget: images whose decoded array (width x height x channels x
+        bytes per sample) would exceed ``max_bytes`` are refused before decoding.
+
+    Returns
+    -------
+    Image
+        Pixels ``(H, W, C)`` with row 0 at the top of the picture as stored (no
+        EXIF/TIFF ``Orientation`` is applied; it is kept in ``metadata``), column 0
+        at the left.  ``uint8``/``uint16`` stay integer; half and float become
+        ``float32``; other sample types (signed, 32-bit integer, double) become
+        ``float32`` in OpenImageIO's normalised [0, 1] convention.  Grey images
+        have one channel ``"Y"``; alpha is a channel ``"A"`` and is never
+        premultiplied into the colour channels on read (``metadata`` says whether
+        the file stores it associated).  GIF palettes are expanded to RGBA.
+
+    Raises
+    ------
+    ImageError
+        The file is missing, a directory, unreadable, empty, not an image, a
+        video, truncated or corrupt, over the pixel or memory budget, or has no
+        frame ``frame``.  The message is one line and names the file.
+    """
+    p, head = _check_file(path)
+    frame = _check_frame(p, frame)
+    max_pixels = _check_budget(p, "max_pixels", max_pixels)
+    max_bytes = _check_budget(p, "max_bytes", max_bytes)
+    _check_gif_screen(p, head, max_pixels=max_pixels, max_bytes=max_bytes)
+
+    with _opened(p, max_pixels=max_pixels, max_bytes=max_bytes) as inp:
+        with _LIMITS_LOCK, _oiio_limits(max_bytes):
+            if frame > 0 and not _seek(inp, frame):
+                _input_error(inp)
+                frames, message = _count_frames(inp, start=1)
+                corrupt = f"; frame {frames} is unreadable: {_clean(message, p)}" if message else ""
+                raise ImageError(
+                    p,
+                    f"frame {frame} requested but the file has {frames} "
+                    f"frame{'s' if frames != 1 else ''} (0 to {frames - 1}){corrupt}",
+                )
+            spec = inp.spec()
+            _check_spec(p, spec, max_pixels=max_pixels, max_bytes=max_bytes)
+            early = _input_error(inp)
+        fmt = inp.format_name()
+        if early:
+            raise ImageError(p, f"corrupt or truncated image data ({fmt}): {_clean(early, p)}")
+        pixels = _read_pixels(p, inp, spec, frame, fmt)
+        # Everything from this frame's spec before seeking on to count the frames.
+        stored = _stored_type(spec)
+        metadata = _metadata(spec)
+        metadata["specsource:stored_type"] = str(stored)
+        names = _channel_names(spec)
+        with _LIMITS_LOCK, _oiio_limits(max_bytes):
+            frames, frames_error = _count_frames(inp, start=frame + 1, spec=spec)
+    _warn_frames(p, frames, frames_error)
+
+    return Image(
+        path=p,
+        format=fmt,
+        pixels=pixels,
+        channel_names=names,
+        bit_depth=_bit_depth(stored),
+        is_float=bool(pixels.dtype.kind == "f"),
+        frames=frames,
+        frame=frame,
+        metadata=metadata,
+    )
+
+
+def probe_image(
+    path: str | os.PathLike[str],
+    *,
+    max_pixels: int = DEFAULT_MAX_PIXELS,
+    max_bytes: int = DEFAULT_MAX_BYTES,
+) -> ImageInfo:
+    """Read an image file's header: size, channels, depth, frames and attributes.
+
+    No pixel data is decoded, and the size is reported whatever the budget, with two
+    exceptions: OpenImageIO decodes GIF frames to find them (so a GIF is checked against
+    the budget first, and counting an animation's frames decodes each one), and
+    OpenImageIO's own size limit (``limits:imagesize_MB``, set from ``max_bytes`` as in
+    :func:`read_image`) refuses headers claiming several times the budget.
+
+    Parameters
+    ----------
+    path
+        The image file.
+    max_pixels, max_bytes
+        The budget, as in :func:`read_image`, for the two exceptions above.
+
+    Returns
+    -------
+    ImageInfo
+        The first frame's header.
+
+    Raises
+    ------
+    ImageError
+        The file is missing, a directory, unreadable, empty, not an image or a
+        video, or its header is corrupt.
+    """
+    p, head = _check_file(path)
+    max_pixels = _check_budget(p, "max_pixels", max_pixels)
+    max_bytes = _check_budget(p, "max_bytes", max_bytes)
+    _check_gif_screen(p, head, max_pixels=max_pixels, max_bytes=max_bytes)
+    with _opened(p, max_pixels=max_pixels, max_bytes=max_bytes) as inp:
+        spec = inp.spec()
+        fmt = inp.format_name()
+        stored = _stored_type(spec)
+        metadata = _metadata(spec)
+        metadata["specsource:stored_type"] = str(stored)
+        names = _channel_names(spec)
+        width, height, channels = int(spec.width), int(spec.height), int(spec.nchannels)
+        is_float = _read_type(spec)[1] != "uint"
+        with _LIMITS_LOCK, _oiio_limits(max_bytes):
+            frames, frames_error = _count_frames(inp, start=1, spec=spec)
+    _warn_frames(p, frames, frames_error)
+    return ImageInfo(
+        path=p,
+        format=fmt,
+        width=width,
+        height=height,
+        channels=channels,
+        channel_names=names,
+        bit_depth=_bit_depth(stored),
+        is_float=is_float,
+        frames=frames,
+        metadata=metadata,
+    )
+
+
+# --------------------------------------------------------------------------- checks
+
+
+def _check_file(path: str | os.PathLike[str]) -> tuple[str, bytes]:
+    """The path as a string and the file's first bytes, after checking it is a readable file."""
+    try:
+        p = os.fspath(path)
+    except TypeError:
+        raise ImageError(path, "expected a file path (str or os.PathLike)") from None
+    if not isinstance(p, str):
+        p = os.fsdecode(p)
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        raise ImageError(p, "no such file; expected an image file") from None
+    except OSError as exc:
+        raise ImageError(p, f"cannot access the file: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ImageError(p, "is a directory; expected an image file")
+    if not stat.S_ISREG(st.st_mode):
+        raise ImageError(p, "is not a regular file; expected an image file")
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(16)
+    except OSError as exc:
+        raise ImageError(p, f"cannot read the file: {exc.strerror or exc}") from None
+    if st.st_size == 0:
+        raise ImageError(p, f"empty file (0 bytes); expected an image ({_EXPECTED})")
+    return p, head
+
+
+def _check_gif_screen(p: str, head: bytes, *, max_pixels: int, max_bytes: int) -> None:
+    """Check a GIF's logical screen against the budget before OpenImageIO opens it.
+
+    OpenImageIO's GIF reader allocates the RGBA canvas and decodes the first frame
+    inside ``ImageInput.open``, before its spec can be checked: a 4 MB file claiming a
+    20000 x 20000 screen makes it allocate 1.5 GB.  The screen size is bytes 6-9.
+    """
+    if head[:6] not in (b"GIF87a", b"GIF89a") or len(head) < 10:
+        return
+    w, h = struct.unpack("<HH", head[6:10])
+    _check_size(p, w, h, 4, 1, max_pixels=max_pixels, max_bytes=max_bytes)
+
+
+def _check_frame(p: str, frame: int) -> int:
+    try:
+        f = operator.index(frame)
+    except TypeError:
+        raise ImageError(p, f"frame must be an integer, got {frame!r}") from None
+    if f < 0:
+        raise ImageError(p, f"frame {f} requested; expected a frame index of 0 or more")
+    return f
+
+
+def _check_budget(p: str, name: str, value: int) -> int:
+    try:
+        v = operator.index(value)
+    except TypeError:
+        raise ImageError(p, f"{name} must be an integer, got {value!r}") from None
+    if v < 1:
+        raise ImageError(p, f"{name} must be at least 1, got {v}")
+    return v
+
+
+def _check_spec(p: str, spec: Any, *, max_pixels: int, max_bytes: int) -> None:
+    """Refuse what the header describes before a single pixel is read."""
+    w, h, c, d = int(spec.width), int(spec.height), int(spec.nchannels), int(spec.depth)
+    if spec.deep:
+        raise ImageError(p, "deep images are not supported; expected a flat image")
+    if d > 1:
+        raise ImageError(p, f"volume images (depth {d}) are not supported; expected a 2-D image")
+    if w < 1 or h < 1 or c < 1:
+        raise ImageError(
+            p, f"header claims a {w}x{h} image with {c} channels; expected at least 1x1x1"
+        )
+    _check_size(p, w, h, c, _read_type(spec)[2], max_pixels=max_pixels, max_bytes=max_bytes)
+
+
+def _check_size(
+    p: str, w: int, h: int, c: int, itemsize: int, *, max_pixels: int, max_bytes: int
+) -> None:
+    n = w * h
+    if n > max_pixels:
+        raise ImageError(
+            p,
+            f"image is {w}x{h} = {n} pixels, over the pixel budget of {max_pixels} pixels "
+            "(max_pixels); refused before decoding",
+        )
+    nbytes = n * c * itemsize
+    if nbytes > max_bytes:
+        raise ImageError(
+            p,
+            f"image is {w}x{h} with {c} channels = {nbytes} bytes decoded, over the memory "
+            f"budget of {max_bytes} bytes (max_bytes); refused before decoding",
+        )
+
+
+# --------------------------------------------------------------------------- OpenImageIO
+
+
+class _oiio_limits:
+    """Set ``limits:imagesize_MB`` to the memory budget for a while, then restore it.
+
+    Callers hold :data:`_LIMITS_LOCK`.  OpenImageIO counts stored bytes, at most twice
+    the decoded ones (a double is decoded to float32), so the limit is set to twice the
+    budget and never refuses what :func:`_check_spec` would accept; it matters for the
+    readers that allocate while opening (GIF decodes its first frame in ``open``).
+    """
+
+    def __init__(self, max_bytes: int) -> None:
+        self.mb = max(1, -(-2 * max_bytes // (1 << 20)))
+        self.old: int | None = None
+
+    def __enter__(self) -> None:
+        import OpenImageIO as oiio
+
+        self.old = oiio.get_int_attribute("limits:imagesize_MB", 0)
+        oiio.attribute("limits:imagesize_MB", int(min(self.mb, 2**31 - 1)))
+
+    def __exit__(self, *exc: object) -> None:
+        import OpenImageIO as oiio
+
+        if self.old is not None:
+            oiio.attribute("limits:imagesize_MB", int(self.old))
+
+
+class _opened:
+    """Context manager: ``ImageInput.open`` with every failure turned into ImageError."""
+
+    def __init__(self, p: str, *, max_pixels: int, max_bytes: int) -> None:
+        self.p = p
+        self.max_pixels = max_pixels
+        self.max_bytes = max_bytes
+        self.inp: Any = None
+
+    def __enter__(self) -> Any:
+        import OpenImageIO as oiio
+
+        p = self.p
+        config = oiio.ImageSpec()
+        # Keep stored (unassociated) colour values: PNG, TIFF and GIF would otherwise
+        # be premultiplied by alpha on read.
+        config.attribute("oiio:UnassociatedAlpha", 1)
+        # PFM stores rows bottom-up.  The PNM reader flips them to top-down only when
+        # this hint is set (it is off when ImageInput.open gets no config at all, which
+        # is why PFM "reads upside down" without one).
+        config.attribute("pnm:pfmflip", 1)
+        with _LIMITS_LOCK, _oiio_limits(self.max_bytes):
+            _global_error()  # clear anything a previous call left behind
+            try:
+                inp = oiio.ImageInput.open(p, config)
+            except MemoryError:
+                raise ImageError(p, "out of memory while opening the image") from None
+            except (UnicodeDecodeError, RuntimeError) as exc:
+                raise ImageError(p, f"{_NOT_READABLE}: {_clean(str(exc), p)}") from None
+            message = _global_error()
+        if inp is None:
+            raise ImageError(p, self._open_failure(message))
+        self.inp = inp
+        fmt = inp.format_name()
+        if fmt in _REFUSED_FORMATS:
+            self.__exit__()
+            raise ImageError(p, f"{_NOT_READABLE}: {_REFUSED_FORMATS[fmt]}")
+        return inp
+
+    def _open_failure(self, message: str) -> str:
+        p = self.p
+        text = _clean(message, p)
+        if _OIIO_SIZE_LIMIT.search(text):
+            # OpenImageIO's own limit, which we set from max_bytes, refused the header.
+            budget = f"max_pixels={self.max_pixels}, max_bytes={self.max_bytes}"
+            detail = text.split(" Possible corrupt input?")[0].split(" If this is a valid")[0]
+            return f"image is over the pixel budget ({budget}); refused before decoding: {detail}"
+        suffix = os.path.splitext(p)[1].lower()
+        if suffix in _VIDEO_SUFFIXES:
+            return f"video input is not supported yet; expected a still image ({_EXPECTED})"
+        return f"{_NOT_READABLE}: {text or 'no decoder recognises its contents'}"
+
+    def __exit__(self, *exc: object) -> None:
+        if self.inp is not None:
+            try:
+                self.inp.close()
+            except Exception:  # pragma: no cover - closing a reader never matters to us
+                pass
+            _input_error(self.inp)
+            self.inp = None
+        _global_error()
+
+
+def _global_error() -> str:
+    """OpenImageIO's global error message, cleared; never raises."""
+    import OpenImageIO as oiio
+
+    try:
+        return oiio.geterror()
+    except UnicodeDecodeError as exc:
+        return f"(undecodable error message: {exc.reason})"
+    except Exception:  # pragma: no cover - defensive
+        return ""
+
+
+def _input_error(inp: Any) -> str:
+    """An ImageInput's error message, cleared; never raises."""
+    try:
+        return inp.geterror()
+    except UnicodeDecodeError as exc:
+        return f"(undecodable error message: {exc.reason})"
+    except Exception:  # pragma: no cover - defensive
+        return ""
+
+
+def _text(value: str) -> str:
+    """A string that encodes as UTF-8.
+
+    OpenImageIO hands undecodable bytes from a file's header over as lone surrogates
+    (``"\\udcff"``), which would make printing or writing them fail later; they become
+    U+FFFD here.
+    """
+    try:
+        value.encode("utf-8")
+        return value
+    except UnicodeEncodeError:
+        try:
+            return value.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+        except UnicodeEncodeError:
+            return value.encode("utf-8", "replace").decode("utf-8")
+
+
+def _clean(message: str, p: str) -> str:
+    """One line, without the file name OpenImageIO repeats (ImageError adds it)."""
+    text = _text(message)
+    for old, new in (
+        (f' ("{p}")', ""),
+        (f" ({p})", ""),
+        (f'"{p}": ', ""),
+        (f' for "{p}"', ""),
+        (f'"{p}"', "the file"),
+    ):
+        text = text.replace(old, new)
+    return " ".join(text.split()).strip(" :")
+
+
+def _seek(inp: Any, frame: int) -> bool:
+    try:
+        return bool(inp.seek_subimage(frame, 0))
+    except MemoryError:
+        return False
+
+
+def _count_frames(inp: Any, *, start: int, spec: Any = None) -> tuple[int, str]:
+    """Number of sub-images, seeking forward from ``start`` (the caller is at ``start - 1``).
+
+    Returns the count and, when the seek that ended the count failed with a message
+    (a corrupt frame rather than the end of the file), that message.
+    """
+    if spec is not None:
+        claimed = spec.get_int_attribute("oiio:subimages", 0)
+        if claimed > 0 and start <= claimed:
+            return int(claimed), ""
+    n = start
+    while _seek(inp, n):
+        n += 1
+    message = _input_error(inp)
+    _global_error()
+    if _END_OF_SUBIMAGES.fullmatch(message.strip()):
+        message = ""  # TIFF's way of saying there is no further page
+    return n, message
+
+
+def _warn_frames(p: str, frames: int, message: str) -> None:
+    if message:
+        warnings.warn(
+            f"{p}: counted {frames} frame{'s' if frames != 1 else ''}; the next one is "
+            f"unreadable: {_clean(message, p)}",
+            SpecsourceWarning,
+            stacklevel=3,
+        )
+
+
+def _read_type(spec: Any) -> tuple[Any, str, int]:
+    """(TypeDesc to request, "uint" or "float", bytes per decoded sample)."""
+    import OpenImageIO as oiio
+
+    stored = _stored_types(spec)
+    bases = {t.basetype for t in stored}
+    if bases == {oiio.UINT8}:
+        return oiio.TypeDesc(oiio.UINT8), "uint", 1
+    if bases <= {oiio.UINT8, oiio.UINT16}:
+        return oiio.TypeDesc(oiio.UINT16), "uint", 2
+    return oiio.TypeDesc(oiio.FLOAT), "float", 4
+
+
+def _stored_types(spec: Any) -> list[Any]:
+    formats = list(spec.channelformats)
+    return formats if formats else [spec.format]
+
+
+def _stored_type(spec: Any) -> Any:
+    """The widest stored sample type."""
+    return max(_stored_types(spec), key=lambda t: t.size())
+
+
+def _bit_depth(stored: Any) -> int:
+    return int(stored.size()) * 8
+
+
+def _read_pixels(p: str, inp: Any, spec: Any, frame: int, fmt: str) -> np.ndarray:
+    """Decode the current sub-image, rejecting partial or corrupt data."""
+    request, _, _ = _read_type(spec)
+    nch = int(spec.nchannels)
+    try:
+        pixels = inp.read_image(frame, 0, 0, nch, request)
+    except MemoryError:
+        raise ImageError(
+            p,
+            f"out of memory decoding a {spec.width}x{spec.height} image with {nch} channels; "
+            "lower max_pixels/max_bytes or free memory",
+        ) from None
+    except (UnicodeDecodeError, RuntimeError) as exc:
+        raise ImageError(
+            p, f"corrupt or truncated image data ({fmt}): {_clean(str(exc), p)}"
+        ) from None
+    message = _input_error(inp) or (_global_error() if pixels is None else "")
+    if pixels is None:
+        raise ImageError(
+            p,
+            f"corrupt or truncated image data ({fmt}): "
+            f"{_clean(message, p) or 'the decoder stopped without saying why'}",
+        )
+    if message:
+        raise ImageError(p, f"corrupt or truncated image data ({fmt}): {_clean(message, p)}")
+    arr = np.asarray(pixels)
+    if arr.ndim == 2:
+        arr = arr[:, :, None]
+    expected = (int(spec.height), int(spec.width), nch)
+    if arr.shape != expected:
+        raise ImageError(
+            p, f"decoder returned pixels of shape {arr.shape}; expected {expected} (H, W, C)"
+        )
+    dtype = {1: np.uint8, 2: np.uint16}.get(arr.itemsize) if arr.dtype.kind == "u" else None
+    return np.ascontiguousarray(arr, dtype=dtype or np.float32)
+
+
+# --------------------------------------------------------------------------- naming, metadata
+
+
+def _channel_names(spec: Any) -> tuple[str, ...]:
+    n = int(spec.nchannels)
+    alpha = int(spec.alpha_channel)
+    names: list[str] = []
+    for i in range(n):
+        try:
+            names.append(_text(str(spec.channel_name(i))) or f"C{i}")
+        except UnicodeDecodeError:
+            names.append(f"C{i}")
+    if 0 <= alpha < n:
+        names[alpha] = "A"
+    colour = [i for i in range(n) if i != alpha]
+    if len(colour) == 1:
+        names[colour[0]] = "Y"
+    return tuple(names)
+
+
+def _attributes(spec: Any) -> Iterator[tuple[str, Any]]:
+    try:
+        params = list(spec.extra_attribs)
+    except UnicodeDecodeError:  # pragma: no cover - defensive
+        return
+    for param in params:
+        try:
+            name = _text(str(param.name))
+            value = param.value
+        except UnicodeDecodeError:
+            continue
+        except Exception:  # pragma: no cover - an attribute type the bindings cannot convert
+            continue
+        yield name, value
+
+
+def _metadata(spec: Any) -> dict[str, Any]:
+    """The spec's attributes as plain Python values (``bytes`` for byte arrays)."""
+    out: dict[str, Any] = {}
+    for name, value in _attributes(spec):
+        converted = _plain(value)
+        if converted is not None:
+            out[name] = converted
+    # The colour-management keys first, in a fixed order, wherever they are present.
+    ordered = {k: out.pop(k) for k in _COLOUR_KEYS if k in out}
+    ordered.update(out)
+    x, y, w, h = int(spec.x), int(spec.y), int(spec.width), int(spec.height)
+    fx, fy, fw, fh = int(spec.full_x), int(spec.full_y), int(spec.full_width), int(spec.full_height)
+    if (x, y, w, h) != (fx, fy, fw, fh):
+        ordered["specsource:data_window"] = (x, y, w, h)
+        ordered["specsource:display_window"] = (fx, fy, fw, fh)
+    return ordered
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        if value.dtype == np.uint8:
+            return value.tobytes()
+        if value.size > _MAX_ARRAY_ATTRIBUTE:
+            return None
+        return tuple(value.reshape(-1).tolist())
+    if isinstance(value, str):
+        return _text(value)
+    if isinstance(value, (bytes, bool, int, float)):
+        return value
+    if isinstance(value, (tuple, list)):
+        if len(value) > _MAX_ARRAY_ATTRIBUTE:
+            return None
+        return tuple(_plain(v) for v in value)
+    try:
+        return str(value)
+    except Exception:  # pragma: no cover - defensive
+        return None

@@ -1,0 +1,85 @@
+"""Configuration: option names, TOML files, precedence and error messages."""
+
+from __future__ import annotations
+
+import pytest
+
+from specsource.config import OPTION_NAMES, build_config, load_toml
+from specsource.errors import OptionError
+
+
+def test_defaults_are_the_manuals_wizard():
+    cfg = build_config({})
+    scene = cfg.scene.resolve(150, 100)
+    assert (scene.width_mm, scene.height_mm) == (3000, 2000)
+    assert scene.origin_mm == (0, 0, -10000)
+    assert (cfg.target.shape, cfg.target.radius_mm, cfg.target.center_mm) == ("circle", 50, (0, 0, 8))
+    assert cfg.rgb3.wavelengths_nm == (611, 549, 464)
+    assert cfg.rgb3.weights == (1, 1, 1)
+    assert (cfg.rgb3.luminance_scale, cfg.rgb3.luminance_gamma, cfg.rgb3.luminance_offset) == (1, 1, 0)
+
+
+def test_one_scene_side_gives_square_pixels():
+    assert build_config({"scene-height": 500}).scene.resolve(300, 100).width_mm == 1500
+    assert build_config({"scene-width": 600}).scene.resolve(300, 100).height_mm == 200
+    both = build_config({"scene-width": 600, "scene-height": 600}).scene.resolve(300, 100)
+    assert (both.width_mm, both.height_mm) == (600, 600)
+
+
+def test_triples_from_text_or_lists():
+    a = build_config({"scene-origin": "1,2,3", "wavelengths-nm": "650, 550, 450"})
+    b = build_config({"scene-origin": [1, 2, 3], "wavelengths-nm": [650, 550, 450]})
+    assert a.scene.origin_mm == b.scene.origin_mm == (1, 2, 3)
+    assert a.rgb3.wavelengths_nm == (650, 550, 450)
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"rays-per-pixel": 0}, "--rays-per-pixel: expected a positive number, got 0"),
+        ({"rays-per-pixel": 2.5}, "--rays-per-pixel: expected a whole number, got 2.5"),
+        ({"wavelengths-nm": "611,549"}, "--wavelengths-nm: expected three comma-separated numbers, got '611,549'"),
+        ({"wavelengths-nm": "0.611,0.549,0.464"}, "--wavelengths-nm: expected wavelengths in nm between 100 and 20000"),
+        ({"weights": "1,-1,1"}, "--weights: expected non-negative weights, got (1.0, -1.0, 1.0)"),
+        ({"mode": "cmyk"}, "--mode: expected one of rgb3, got 'cmyk'"),
+        ({"seed": -1}, "--seed: expected a non-negative whole number, got -1"),
+        ({"scene-width": "wide"}, "--scene-width: expected a positive number, got 'wide'"),
+        ({"luminance-gamma": 0}, "--luminance-gamma: expected a positive number, got 0"),
+        ({"colour": "red"}, "--colour: unknown option; expected one of: "),
+        (
+            {"target": "rectangle", "target-radius": 5},
+            "--target-radius: applies to --target circle only",
+        ),
+    ],
+)
+def test_bad_options_name_the_option(options, message):
+    with pytest.raises(OptionError) as err:
+        build_config(options)
+    assert str(err.value).startswith(message)
+    assert "\n" not in str(err.value)
+
+
+def test_toml_keys_mirror_option_names(tmp_path):
+    p = tmp_path / "job.toml"
+    p.write_text('scene-width = 1200.0\nscene-origin = [0, 0, -5000]\nrays-per-pixel = 7\ntarget = "rectangle"\n'
+                 "target-width = 30\ntarget-height = 20\n")
+    cfg = build_config(load_toml(p))
+    assert cfg.scene.width_mm == 1200 and cfg.scene.origin_mm == (0, 0, -5000)
+    assert cfg.rgb3.rays_per_pixel == 7
+    assert (cfg.target.shape, cfg.target.width_mm, cfg.target.height_mm) == ("rectangle", 30, 20)
+    assert set(load_toml(p)) <= set(OPTION_NAMES)
+
+
+def test_bad_toml_files(tmp_path):
+    with pytest.raises(OptionError, match=r"^--config: .*missing\.toml: cannot read"):
+        load_toml(tmp_path / "missing.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("scene-width = = 3\n")
+    with pytest.raises(OptionError, match=r"^--config: .*bad\.toml: not valid TOML"):
+        load_toml(bad)
+
+
+def test_to_dict_round_trips_through_build_config():
+    cfg = build_config({"scene-width": 100, "target-radius": 4, "seed": 9, "rays-per-pixel": 3})
+    again = build_config({k: v for k, v in cfg.to_dict().items() if v is not None})
+    assert again == cfg
