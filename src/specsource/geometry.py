@@ -166,7 +166,7 @@ class Scene:
         s = (np.asarray(col, np.float64) + a) / nx - 0.5
         t = 0.5 - (np.asarray(row, np.float64) + b) / ny
         o = np.asarray(self.origin_mm)
-        n, u, h = self._frame
+        _, u, h = self._frame
         return o + (s * self.width_mm)[:, None] * h + (t * self.height_mm)[:, None] * u
 
     def pixel_area_mm2(self, nx: int, ny: int) -> float:
@@ -275,7 +275,7 @@ class Target:
 
     def extent_along(self, direction: np.ndarray) -> float:
         """Largest ``|(y − C)·d̂|`` over the aperture for a unit vector ``d̂``."""
-        n, u, h = self._frame
+        _, u, h = self._frame
         du, dh = float(np.dot(direction, u)), float(np.dot(direction, h))
         if self.shape == "circle":
             return float(self.radius_mm) * math.hypot(du, dh)  # type: ignore[arg-type]
@@ -287,7 +287,7 @@ class Target:
         A circle uses ``r = R·√u1``, ``φ = 2π·u2``; a rectangle
         ``C + (u1 − ½)·w·ĥ_a + (u2 − ½)·h·û_a``.
         """
-        n, u, h = self._frame
+        _, u, h = self._frame
         c = np.asarray(self.center_mm)
         if self.shape == "circle":
             r = float(self.radius_mm) * np.sqrt(u1)  # type: ignore[arg-type]

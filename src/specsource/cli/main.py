@@ -59,31 +59,25 @@ def error_line(message: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Run the command line and exit with its status code."""
-    import click
-
+    """Run the command line and exit with its status code (0, 1, 2 or 130)."""
     from specsource.errors import OptionError, SpecsourceError
 
     try:
         code = app(args=argv, prog_name="specsource", standalone_mode=False)
-    except click.exceptions.UsageError as exc:
+    except (typer.Abort, KeyboardInterrupt):
+        error_line("interrupted")
+        code = 130
+    except typer.Exit as exc:
+        code = exc.exit_code
+    except typer.TyperException as exc:  # usage errors (exit code 2) and other CLI errors
         error_line(exc.format_message())
-        code = 2
-    except click.exceptions.Abort:
-        error_line("interrupted")
-        code = 130
-    except KeyboardInterrupt:
-        error_line("interrupted")
-        code = 130
+        code = exc.exit_code
     except OptionError as exc:
         error_line(str(exc))
         code = 2
     except SpecsourceError as exc:
         error_line(str(exc))
         code = 1
-    except click.exceptions.ClickException as exc:
-        error_line(exc.format_message())
-        code = exc.exit_code
     except OSError as exc:
         error_line(f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "))
         code = 1
