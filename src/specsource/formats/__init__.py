@@ -1,0 +1,64 @@
+"""Ray-file writers and readers: TracePro text, Zemax OpticStudio binary, native ``.npy``.
+
+=============  ======================  ====================================================
+format         suffixes (for writing)  content
+=============  ======================  ====================================================
+``tracepro``   ``.txt``                text, 8-line header, ``x y z l m n flux λ_µm``
+``zemax``      ``.sdf``, ``.dat``      binary, 208-byte header; ``.sdf`` spectral (format
+                                       2, per-ray λ in µm, W), ``.dat`` flux only (format 0)
+``npy``        ``.npy``                :data:`~specsource.rays.RAY_DTYPE` records, all fields
+=============  ======================  ====================================================
+
+Write with :func:`open_writer` (a context manager; atomic, streaming); read with
+:func:`read_rays`, :func:`iter_rays` (bounded memory) or :func:`probe_rays` (header
+only).  Readers recognise the format from the file's content, not its suffix.
+"""
+
+from __future__ import annotations
+
+from specsource.formats.base import (
+    FORMATS,
+    UNITS,
+    FormatSpec,
+    RayFileInfo,
+    RayReader,
+    RayWriter,
+    WriteSummary,
+    infer_format,
+    iter_rays,
+    open_writer,
+    probe_rays,
+    read_rays,
+    read_sidecar,
+    register_format,
+    sidecar_path,
+    write_sidecar,
+)
+from specsource.formats.native import NpyReader, NpyWriter
+from specsource.formats.tracepro import TraceProReader, TraceProWriter
+from specsource.formats.zemax import ZemaxReader, ZemaxWriter
+
+__all__ = [
+    "FORMATS",
+    "UNITS",
+    "FormatSpec",
+    "NpyReader",
+    "NpyWriter",
+    "RayFileInfo",
+    "RayReader",
+    "RayWriter",
+    "TraceProReader",
+    "TraceProWriter",
+    "WriteSummary",
+    "ZemaxReader",
+    "ZemaxWriter",
+    "infer_format",
+    "iter_rays",
+    "open_writer",
+    "probe_rays",
+    "read_rays",
+    "read_sidecar",
+    "register_format",
+    "sidecar_path",
+    "write_sidecar",
+]

@@ -1,0 +1,342 @@
+"""Zemax OpticStudio binary source files (``.SDF`` spectral, ``.DAT`` flux only).
+
+Layout (``research/formats.md`` §2; all little-endian, float32 reals):
+
+===  ====  =========  =====================================================
+off  size  type       field (value specsource writes)
+===  ====  =========  =====================================================
+0    4     int32      identifier (1010; readers also accept 8675309)
+4    4     uint32     NbrRays
+8    100   char[100]  description, ASCII, NUL-padded (at most 99 characters)
+108  4     f32        SourceFlux (sum of the ray fluxes)
+112  4     f32        RaySetFlux (the same)
+116  4     f32        Wavelength, µm (0 for format 2; format 0: the flux-weighted
+                      mean wavelength of the rays)
+120  16    4×f32      inclination and azimuth ranges, degrees (0)
+136  4     int32      DimensionUnits (4 = mm)
+140  12    3×f32      LocX, LocY, LocZ (0)
+152  12    3×f32      RotX, RotY, RotZ (0)
+164  12    3×f32      ScaleX, ScaleY, ScaleZ (1)
+176  16    4×f32      unused (0)
+192  4     int32      ray_format_type: 2 spectral colour, 0 flux only
+196  4     int32      flux_type: 0 W, 1 lm (format 0 only; format 2 is W)
+200  8     2×int32    reserved (0)
+===  ====  =========  =====================================================
+
+Records follow at 208: ``x y z l m n flux λ_µm`` (format 2, 32 bytes) or
+``x y z l m n flux`` (format 0, 28 bytes), so the file size is exactly
+``208 + NbrRays × record``.  Positions are in mm; the reader converts files in
+other DimensionUnits (m, in, cm, ft) to mm.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import warnings
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any, BinaryIO, Final
+
+import numpy as np
+
+from specsource.errors import OptionError, RayFileError, SpecsourceWarning
+from specsource.formats.base import (
+    FormatSpec,
+    RayFileInfo,
+    RayReader,
+    RayWriter,
+    Units,
+    register_format,
+)
+from specsource.rays import RayBatch
+
+__all__ = [
+    "FLUX_ONLY",
+    "HEADER_SIZE",
+    "IDENTIFIERS",
+    "SPECTRAL",
+    "ZEMAX",
+    "ZemaxReader",
+    "ZemaxWriter",
+]
+
+#: Size of the header, bytes.
+HEADER_SIZE: Final = 208
+#: ``ray_format_type`` of flux-only files (7 floats per ray, no wavelength).
+FLUX_ONLY: Final = 0
+#: ``ray_format_type`` of spectral-colour files (8 floats per ray, wavelength in µm).
+SPECTRAL: Final = 2
+#: Identifiers a reader accepts at offset 0 (specsource writes the first).
+IDENTIFIERS: Final = (1010, 8675309)
+
+_HEADER = struct.Struct("<iI100s3f4fi3f3f3f4f2i2i")
+assert _HEADER.size == HEADER_SIZE
+_RECORD_FLOATS: Final = {FLUX_ONLY: 7, SPECTRAL: 8}
+_MM_PER_UNIT: Final = {0: 1000.0, 1: 25.4, 2: 10.0, 3: 304.8, 4: 1.0}
+_UNIT_NAMES: Final = {0: "m", 1: "in", 2: "cm", 3: "ft", 4: "mm"}
+_MAX_RAYS: Final = 2**32 - 1
+_DESCRIPTION_BYTES: Final = 99
+_ENCODE_RAYS: Final = 1 << 18  # rays per encoded block (bounded scratch memory)
+
+
+def _description_field(text: str) -> bytes:
+    """ASCII (others become ``?``), one line, at most 99 bytes, NUL-padded to 100."""
+    one_line = " ".join(text.splitlines())
+    clean = "".join(c if " " <= c <= "~" else "?" if ord(c) > 127 else " " for c in one_line)
+    return clean.encode("ascii")[:_DESCRIPTION_BYTES].ljust(100, b"\0")
+
+
+class ZemaxWriter(RayWriter):
+    """Write a Zemax OpticStudio binary source file.
+
+    Parameters
+    ----------
+    path
+        The file; ``.sdf`` selects the spectral format 2, ``.dat`` the flux-only format 0.
+    ray_format
+        ``2`` (spectral colour: per-ray wavelength, W only) or ``0`` (flux only: one
+        header wavelength, W or lm); None picks by suffix (``.dat`` → 0, else 2).
+    description
+        Header description, ASCII; truncated to 99 characters.
+    units
+        ``"radiometric"`` (W) or ``"photometric"`` (lm, format 0 only).
+    metadata
+        Written to the JSON sidecar on close (see :class:`~specsource.formats.base.RayWriter`).
+
+    Raises
+    ------
+    OptionError
+        If ``ray_format`` is not 0 or 2, or photometric units are asked for with format 2.
+    RayFileError
+        If the file cannot be created.
+
+    Notes
+    -----
+    Format 2 needs a wavelength > 0 on every ray.  Format 0 keeps no per-ray
+    wavelength: the header gets the flux-weighted mean wavelength (µm), and closing
+    warns (:class:`~specsource.errors.SpecsourceWarning`) when the rays had more than
+    one distinct wavelength.
+    """
+
+    format_name = "zemax"
+    suffixes = (".sdf", ".dat")
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        ray_format: int | None = None,
+        description: str = "",
+        units: Units = "radiometric",
+        metadata: Mapping[str, Any] | None = None,
+    ) -> None:
+        if ray_format is None:
+            ray_format = FLUX_ONLY if Path(os.fspath(path)).suffix.lower() == ".dat" else SPECTRAL
+        if isinstance(ray_format, bool) or ray_format not in _RECORD_FLOATS:
+            raise OptionError(
+                "ray_format",
+                f"unknown Zemax ray format {ray_format!r}; expected 2 (spectral, .sdf) "
+                "or 0 (flux only, .dat)",
+            )
+        if ray_format == SPECTRAL and units == "photometric":
+            raise OptionError(
+                "--units",
+                "photometric (lm) rays cannot go in a Zemax spectral source file (.sdf, format "
+                "2 holds watts only); use --units radiometric, or the flux-only format (.dat)",
+            )
+        self.ray_format = int(ray_format)
+        self._flux_wl_sum = 0.0
+        super().__init__(path, description=description, units=units, metadata=metadata)
+
+    @property
+    def header_wavelength_um(self) -> float:
+        """The header's Wavelength field, µm: 0 for format 2, else the flux-weighted mean."""
+        if self.ray_format == SPECTRAL or self.total_flux <= 0:
+            return 0.0
+        return self._flux_wl_sum / self.total_flux / 1000.0
+
+    def _header_bytes(self) -> bytes:
+        total = np.float32(self.total_flux)
+        return _HEADER.pack(
+            IDENTIFIERS[0],
+            self.n_rays,
+            _description_field(self.description),
+            total,  # SourceFlux
+            total,  # RaySetFlux
+            np.float32(self.header_wavelength_um),
+            *(0.0,) * 4,  # inclination and azimuth ranges
+            4,  # DimensionUnits: mm
+            *(0.0,) * 6,  # location, rotation
+            *(1.0,) * 3,  # scale
+            *(0.0,) * 4,  # unused
+            self.ray_format,
+            1 if self.units == "photometric" else 0,  # flux_type
+            0,  # reserved
+            0,
+        )
+
+    def _check_rays(self, batch: RayBatch) -> None:
+        if self.n_rays + len(batch) > _MAX_RAYS:
+            raise RayFileError(
+                self.path, f"more than {_MAX_RAYS} rays; a Zemax source file holds at most that"
+            )
+        if self.ray_format == SPECTRAL and not (batch.wavelength_nm > 0).all():
+            raise RayFileError(
+                self.path,
+                "rays with wavelength 0 nm (unknown) cannot go in a Zemax spectral source file "
+                "(format 2 needs a wavelength per ray); use the flux-only format (.dat)",
+            )
+
+    def _write_rays(self, fh: BinaryIO, batch: RayBatch) -> None:
+        n_floats = _RECORD_FLOATS[self.ray_format]
+        columns = (batch.x_mm, batch.y_mm, batch.z_mm, batch.l, batch.m, batch.n, batch.flux)
+        for start in range(0, len(batch), _ENCODE_RAYS):
+            stop = start + _ENCODE_RAYS
+            part = np.empty((min(stop, len(batch)) - start, n_floats), "<f4")
+            for j, column in enumerate(columns):
+                part[:, j] = column[start:stop]
+            if self.ray_format == SPECTRAL:
+                part[:, 7] = batch.wavelength_nm[start:stop] / np.float32(1000)
+            fh.write(memoryview(part).cast("B"))
+        if self.ray_format == FLUX_ONLY:
+            self._flux_wl_sum += float(
+                np.dot(batch.flux.astype(np.float64), batch.wavelength_nm.astype(np.float64))
+            )
+
+    def _after_close(self) -> None:
+        if self.ray_format == FLUX_ONLY and self.n_rays and self._wl_min != self._wl_max:
+            distinct = self.n_distinct_wavelengths
+            count = f"{distinct} distinct wavelengths" if distinct else "many wavelengths"
+            warnings.warn(
+                f"{self.path}: the Zemax flux-only format (0) keeps no per-ray wavelength; the "
+                f"rays' {count} ({self._wl_min:g}-{self._wl_max:g} nm) became one header "
+                f"wavelength, their flux-weighted mean {self.header_wavelength_um * 1000:.6g} nm. "
+                "Write a .sdf file (spectral format 2) to keep them",
+                SpecsourceWarning,
+                stacklevel=3,
+            )
+
+
+class ZemaxReader(RayReader):
+    """Read Zemax OpticStudio binary source files (format 0 or 2, any DimensionUnits)."""
+
+    format_name = "zemax"
+
+    def sniff(self, head: bytes, size: int) -> bool:
+        """True when the file starts with int32 1010 or 8675309."""
+        return len(head) >= 4 and int.from_bytes(head[:4], "little", signed=True) in IDENTIFIERS
+
+    def _header(self, path: Path) -> dict[str, Any]:
+        size = path.stat().st_size
+        if size < HEADER_SIZE:
+            raise RayFileError(
+                path, f"file size {size} is smaller than the {HEADER_SIZE}-byte Zemax header"
+            )
+        with open(path, "rb") as fh:
+            raw = fh.read(HEADER_SIZE)
+        v = _HEADER.unpack(raw)
+        identifier, n_rays = v[0], v[1]
+        if identifier not in IDENTIFIERS:
+            raise RayFileError(
+                path,
+                f"identifier {identifier} at offset 0; expected 1010 or 8675309 "
+                "(a Zemax source file)",
+            )
+        ray_format, flux_type, dimension_units = v[24], v[25], v[10]
+        if ray_format not in _RECORD_FLOATS:
+            raise RayFileError(path, f"ray_format_type {ray_format} at offset 192; expected 0 or 2")
+        if dimension_units not in _MM_PER_UNIT:
+            raise RayFileError(
+                path, f"DimensionUnits {dimension_units} at offset 136; expected 0 to 4"
+            )
+        record = 4 * _RECORD_FLOATS[ray_format]
+        expected = HEADER_SIZE + n_rays * record
+        if size != expected:
+            raise RayFileError(
+                path,
+                f"file size {size} does not match {HEADER_SIZE} + {n_rays} × {record} bytes "
+                f"= {expected} (NbrRays {n_rays}, ray format {ray_format}); "
+                "truncated or not a Zemax source file",
+            )
+        return {
+            "identifier": identifier,
+            "nbr_rays": n_rays,
+            "description": v[2].split(b"\0", 1)[0].decode("ascii", "replace").rstrip(),
+            "source_flux": v[3],
+            "ray_set_flux": v[4],
+            "wavelength_um": v[5],
+            "inclination_deg": (v[6], v[7]),
+            "azimuth_deg": (v[8], v[9]),
+            "dimension_units": dimension_units,
+            "dimension_unit_name": _UNIT_NAMES[dimension_units],
+            "location": v[11:14],
+            "rotation_rad": v[14:17],
+            "scale": v[17:20],
+            "unused": v[20:24],
+            "ray_format_type": ray_format,
+            "flux_type": flux_type,
+            "reserved": v[26:28],
+            "record_bytes": record,
+        }
+
+    def probe(self, path: Path) -> RayFileInfo:
+        """Read and check the 208-byte header and the file size."""
+        header = self._header(path)
+        return RayFileInfo(
+            path=path,
+            format=self.format_name,
+            n_rays=header["nbr_rays"],
+            header=header,
+            units="photometric" if header["flux_type"] == 1 else "radiometric",
+            has_wavelengths=header["ray_format_type"] == SPECTRAL,
+        )
+
+    def iter_chunks(self, path: Path, chunk_rays: int) -> Iterator[RayBatch]:
+        """Check the header, then yield the rays from a read-only memory map."""
+        header = self._header(path)
+        return self._chunks(path, header, chunk_rays)
+
+    @staticmethod
+    def _chunks(path: Path, header: dict[str, Any], chunk_rays: int) -> Iterator[RayBatch]:
+        n_rays = header["nbr_rays"]
+        if n_rays == 0:
+            return
+        spectral = header["ray_format_type"] == SPECTRAL
+        n_floats = _RECORD_FLOATS[header["ray_format_type"]]
+        mm_per_unit = _MM_PER_UNIT[header["dimension_units"]]
+        wavelength_nm = np.float32(np.float64(np.float32(header["wavelength_um"])) * 1000.0)
+        records = np.memmap(path, "<f4", "r", offset=HEADER_SIZE, shape=(n_rays, n_floats))
+        try:
+            for start in range(0, n_rays, chunk_rays):
+                part = records[start : start + chunk_rays]
+                positions = part[:, 0:3]
+                if mm_per_unit != 1.0:
+                    positions = (positions.astype(np.float64) * mm_per_unit).astype(np.float32)
+                if spectral:
+                    wl = (part[:, 7].astype(np.float64) * 1000.0).astype(np.float32)
+                else:
+                    wl = np.full(len(part), wavelength_nm, np.float32)
+                yield RayBatch(
+                    x_mm=positions[:, 0],
+                    y_mm=positions[:, 1],
+                    z_mm=positions[:, 2],
+                    l=part[:, 3],
+                    m=part[:, 4],
+                    n=part[:, 5],
+                    flux=part[:, 6],
+                    wavelength_nm=wl,
+                )
+        finally:
+            del records
+
+
+ZEMAX = register_format(
+    FormatSpec(
+        name="zemax",
+        writer=ZemaxWriter,
+        reader=ZemaxReader(),
+        suffixes=ZemaxWriter.suffixes,
+        description="Zemax OpticStudio binary source file (.sdf spectral, .dat flux only)",
+    )
+)
