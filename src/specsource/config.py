@@ -186,7 +186,7 @@ class ConvertConfig:
     target: Target = field(default_factory=Target)
     rgb3: Rgb3Options = field(default_factory=Rgb3Options)
     seed: int | None = None
-    chunk_rays: int = 1 << 20
+    chunk_rays: int = 1 << 18
     units: str = "radiometric"
     description: str = ""
 

@@ -162,3 +162,20 @@ def test_same_seed_same_rays_whatever_the_chunk_size():
     assert a.tobytes() == b.tobytes()
     c = generate(code, Scene(), Target(), options, seed=12).to_records()
     assert a.shape == c.shape and a.tobytes() != c.tobytes()
+
+
+def test_output_does_not_depend_on_the_number_of_threads():
+    code = np.random.default_rng(7).integers(0, 256, (100, 140, 3)).astype(np.uint8)
+    options = Rgb3Options(rays_per_pixel=2)
+    plan = plan_rgb3(code, None, options)
+
+    def run(workers: int, chunk: int) -> bytes:
+        parts = iter_rgb3_rays(plan, Scene(), Target(), options, seed=4, chunk_rays=chunk, workers=workers)
+        return b"".join(b.to_records().tobytes() + k.tobytes() for b, k in parts)
+
+    one = run(1, 1 << 20)
+    assert run(3, 1 << 20) == one
+    # Other chunk boundaries change the keys' grouping, not the rays: compare the joined rays.
+    whole = RayBatch.concatenate(b for b, _ in iter_rgb3_rays(plan, Scene(), Target(), options, seed=4, chunk_rays=500, workers=2))
+    ref = RayBatch.concatenate(b for b, _ in iter_rgb3_rays(plan, Scene(), Target(), options, seed=4, workers=1))
+    assert whole.to_records().tobytes() == ref.to_records().tobytes()

@@ -42,7 +42,7 @@ def shuffled(
     *,
     seed: int,
     frame: int = 0,
-    chunk_rays: int = 1 << 20,
+    chunk_rays: int = 1 << 18,
     temp_dir: str | Path | None = None,
 ) -> Iterator[RayBatch]:
     """Re-emit keyed batches in a uniformly random order, in chunks of at most ``chunk_rays``.
@@ -73,9 +73,9 @@ def shuffled(
         try:
             for batch, keys in batches:
                 rec = batch.to_records()
-                which = np.minimum((keys * n_buckets).astype(np.int64), n_buckets - 1)
-                order = np.argsort(which, kind="stable")
-                rec, which = rec[order], which[order]
+                which = np.minimum((keys * n_buckets).astype(_bucket_dtype(n_buckets)), n_buckets - 1)
+                order = np.argsort(which, kind="stable")  # a radix sort for 16-bit ids
+                rec, which = _take_records(rec, order), which[order]
                 bounds = np.searchsorted(which, np.arange(n_buckets + 1))
                 for i in np.flatnonzero(np.diff(bounds)):
                     rec[bounds[i] : bounds[i + 1]].tofile(files[i])
@@ -95,8 +95,16 @@ def _permuted_chunks(
 ) -> Iterator[RayBatch]:
     ss = np.random.SeedSequence(seed, spawn_key=(_ORDER_STREAM, int(frame), int(bucket)))
     order = np.random.Generator(np.random.PCG64(ss)).permutation(len(rec))
-    # Gather whole records as rows of 32-bit words: much faster than a structured gather.
-    words = rec.view(np.uint32).reshape(len(rec), RAY_DTYPE.itemsize // 4)
     for start in range(0, len(order), chunk_rays):
-        rows = np.take(words, order[start : start + chunk_rays], axis=0)
-        yield RayBatch.from_records(rows.view(RAY_DTYPE).reshape(-1))
+        yield RayBatch.from_records(_take_records(rec, order[start : start + chunk_rays]))
+
+
+def _bucket_dtype(n_buckets: int) -> type:
+    return np.int16 if n_buckets < 2**15 else np.int64
+
+
+def _take_records(rec: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``rec[index]`` for ray records, gathered as rows of 32-bit words (several times
+    faster than NumPy's structured-dtype gather)."""
+    words = rec.view(np.uint32).reshape(len(rec), RAY_DTYPE.itemsize // 4)
+    return np.take(words, index, axis=0).view(RAY_DTYPE).reshape(-1)

@@ -24,8 +24,10 @@ import numpy as np
 
 from specsource.config import Rgb3Options
 from specsource.geometry import Scene, Target
+from specsource.parallel.threads import ordered_map
 from specsource.rays import RayBatch
-from specsource.sampling.rng import BLOCK_PX, Purpose, block_rng
+from specsource.sampling.blocks import BlockTask, block_tasks
+from specsource.sampling.rng import Purpose
 
 __all__ = ["Rgb3Plan", "iter_rgb3_rays", "luminance", "plan_rgb3", "rays_per_channel"]
 
@@ -115,8 +117,9 @@ def iter_rgb3_rays(
     options: Rgb3Options,
     *,
     seed: int,
-    chunk_rays: int = 1 << 20,
+    chunk_rays: int = 1 << 18,
     frame: int = 0,
+    workers: int | None = None,
 ) -> Iterator[tuple[RayBatch, np.ndarray]]:
     """Generate the rays of a plan in chunks, each with its random order keys.
 
@@ -134,6 +137,8 @@ def iter_rgb3_rays(
         Upper bound on rays per yielded batch (a block larger than this is split).
     frame
         Video frame index, part of the stream keys.
+    workers
+        Generator threads (default: the usable cores); output does not depend on it.
 
     Yields
     ------
@@ -147,51 +152,42 @@ def iter_rgb3_rays(
     wavelengths = np.asarray(options.wavelengths_nm, np.float64)
     area_a = target.area_mm2
     n_hat, na_hat = scene.n_hat, target.n_hat
-    for by in range(0, ny, BLOCK_PX):
-        for bx in range(0, nx, BLOCK_PX):
-            counts = plan.counts[by : by + BLOCK_PX, bx : bx + BLOCK_PX]
-            flat = counts.reshape(-1)
-            total = int(flat.sum())
-            if total == 0:
-                continue
-            bh, bw = counts.shape[:2]
-            key = (by // BLOCK_PX, bx // BLOCK_PX)
-            streams = {p: block_rng(seed, p, *key, frame=frame) for p in Purpose}
-            # (pixel, channel) cell of every ray of the block, in ray order.
-            cells = np.repeat(np.arange(flat.size), flat)
-            radiance = plan.radiance[by : by + bh, bx : bx + bw].reshape(-1)
-            for start in range(0, total, chunk_rays):
-                stop = min(total, start + chunk_rays)
-                c = cells[start:stop]
-                pix, ch = np.divmod(c, 3)
-                row = by + pix // bw
-                col = bx + pix % bw
-                n = stop - start
-                ab = streams[Purpose.PIXEL_POINT].random((n, 2))
-                uv = streams[Purpose.APERTURE_POINT].random((n, 2))
-                keys = streams[Purpose.ORDER_KEY].random(n)
-                x = scene.pixel_points_mm(nx, ny, row, col, ab[:, 0], ab[:, 1])
-                y = target.sample_points_mm(uv[:, 0], uv[:, 1])
-                d = y - x
-                r2 = np.einsum("ij,ij->i", d, d)
-                r = np.sqrt(r2)
-                d /= r[:, None]
-                cos_t = np.abs(d @ n_hat)
-                cos_a = np.abs(d @ na_hat)
-                omega = cos_a * area_a / r2
-                flux = radiance[c] * (cos_t / np.pi) * omega / flat[c]
-                yield (
-                    RayBatch(
-                        x_mm=y[:, 0],
-                        y_mm=y[:, 1],
-                        z_mm=y[:, 2],
-                        l=d[:, 0],
-                        m=d[:, 1],
-                        n=d[:, 2],
-                        flux=flux,
-                        wavelength_nm=wavelengths[ch],
-                        row=row,
-                        col=col,
-                    ),
-                    keys,
-                )
+
+    def generate(task: BlockTask) -> tuple[RayBatch, np.ndarray]:
+        rows, cols = task.pixel_slice()
+        counts = plan.counts[rows, cols]
+        bw = counts.shape[1]
+        flat = counts.reshape(-1)
+        # (pixel, channel) cell of every ray of the block, in ray order.
+        ends = np.cumsum(flat)
+        c = np.searchsorted(ends, np.arange(task.start, task.stop), side="right")
+        pix, ch = np.divmod(c, 3)
+        row = rows.start + pix // bw
+        col = cols.start + pix % bw
+        ab = task.rng(seed, Purpose.PIXEL_POINT, 2, frame=frame).random((task.n, 2))
+        uv = task.rng(seed, Purpose.APERTURE_POINT, 2, frame=frame).random((task.n, 2))
+        keys = task.rng(seed, Purpose.ORDER_KEY, 1, frame=frame).random(task.n)
+        x = scene.pixel_points_mm(nx, ny, row, col, ab[:, 0], ab[:, 1])
+        y = target.sample_points_mm(uv[:, 0], uv[:, 1])
+        d = y - x
+        r2 = np.einsum("ij,ij->i", d, d)
+        d /= np.sqrt(r2)[:, None]
+        cos_t = np.abs(d @ n_hat)
+        cos_a = np.abs(d @ na_hat)
+        radiance = plan.radiance[rows, cols].reshape(-1)
+        flux = radiance[c] * (cos_t / np.pi) * (cos_a * area_a / r2) / flat[c]
+        batch = RayBatch(
+            x_mm=y[:, 0],
+            y_mm=y[:, 1],
+            z_mm=y[:, 2],
+            l=d[:, 0],
+            m=d[:, 1],
+            n=d[:, 2],
+            flux=flux,
+            wavelength_nm=wavelengths[ch],
+            row=row,
+            col=col,
+        )
+        return batch, keys
+
+    yield from ordered_map(generate, block_tasks(plan.counts, chunk_rays), workers=workers)

@@ -1,0 +1,173 @@
+"""Benchmark ``convert`` on the manual's example (150 × 100 pixels, 150 rays per pixel).
+
+Each case runs in a fresh Python process so that its peak resident memory is its own.
+In the same run, two baselines are measured the same way:
+
+* ``numpy-write``: NumPy writing as many bytes as the ray file has (``ndarray.tofile``),
+  the floor for any writer of that file;
+* ``import``: a process that only imports specsource, NumPy and OpenImageIO (the memory
+  floor of every case).
+
+Results are reported as rays/s and as the ratio of each case's time to the numpy-write
+baseline of the same size, measured in the same run (this machine is shared and noisy:
+compare ratios, not seconds).
+
+Usage::
+
+    python benchmarks/bench_convert.py                 # the two cases of the issue
+    python benchmarks/bench_convert.py --large         # plus 1500 rays/pixel (28 M rays)
+    python benchmarks/bench_convert.py --json out.json --repeat 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import textwrap
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+IMAGE = REPO / "data" / "examples" / "colorchecker.png"
+WIZARD = REPO / "data" / "examples" / "manual_example.toml"
+
+_CONVERT = textwrap.dedent(
+    """
+    import json, resource, sys, time
+    from specsource import convert
+    from specsource.config import build_config, load_toml
+    image, wizard, out, m = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
+    cfg = build_config(load_toml(wizard) | {"rays-per-pixel": m})
+    t = time.perf_counter()
+    r = convert(image, out, cfg)
+    dt = time.perf_counter() - t
+    print(json.dumps({"seconds": dt, "n_rays": r.n_rays,
+                      "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+    """
+)
+
+_NUMPY_WRITE = textwrap.dedent(
+    """
+    import json, os, resource, sys, time
+    import numpy as np
+    out, nbytes = sys.argv[1], int(sys.argv[2])
+    data = np.ones(nbytes, np.uint8)
+    t = time.perf_counter()
+    with open(out, "wb") as f:
+        data.tofile(f)
+        f.flush()
+        os.fsync(f.fileno())
+    dt = time.perf_counter() - t
+    print(json.dumps({"seconds": dt, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+    """
+)
+
+_IMPORT = textwrap.dedent(
+    """
+    import json, resource
+    import numpy, OpenImageIO, specsource.source, specsource.formats  # noqa: F401
+    print(json.dumps({"peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+    """
+)
+
+
+def _run(code: str, *args: str) -> dict:
+    proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise SystemExit(f"benchmark child failed:\n{proc.stderr}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def machine() -> str:
+    """A one-line description of this machine."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:
+        cores = os.cpu_count()
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    return f"{cpu}, {cores} cores, Python {platform.python_version()}, load average {load}"
+
+
+def bench(cases: list[tuple[str, int]], repeat: int) -> dict:
+    """Run every case ``repeat`` times (best time kept) with its same-size numpy baseline."""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="specsource-bench-") as tmp:
+        floor = _run(_IMPORT)["peak_mb"]
+        for suffix, m in cases:
+            out = Path(tmp) / f"rays{suffix}"
+            best = None
+            for _ in range(repeat):
+                r = _run(_CONVERT, str(IMAGE), str(WIZARD), str(out), str(m))
+                if best is None or r["seconds"] < best["seconds"]:
+                    best = r
+            nbytes = out.stat().st_size
+            out.unlink()
+            base = min(
+                (_run(_NUMPY_WRITE, str(Path(tmp) / "base.bin"), str(nbytes)) for _ in range(repeat)),
+                key=lambda b: b["seconds"],
+            )
+            (Path(tmp) / "base.bin").unlink()
+            (Path(tmp) / "rays.json").unlink(missing_ok=True)
+            rows.append(
+                {
+                    "format": {".sdf": "zemax", ".txt": "tracepro", ".npy": "npy", ".dat": "zemax-flux"}[suffix],
+                    "rays_per_pixel": m,
+                    "n_rays": best["n_rays"],
+                    "bytes": nbytes,
+                    "seconds": best["seconds"],
+                    "rays_per_s": best["n_rays"] / best["seconds"],
+                    "peak_mb": best["peak_mb"],
+                    "numpy_write_seconds": base["seconds"],
+                    "ratio_to_numpy_write": best["seconds"] / base["seconds"],
+                    "numpy_write_peak_mb": base["peak_mb"],
+                }
+            )
+    return {"machine": machine(), "import_peak_mb": floor, "repeat": repeat, "rows": rows}
+
+
+def markdown(result: dict) -> str:
+    """The result as a markdown table."""
+    lines = [
+        f"Machine: {result['machine']}; best of {result['repeat']}; "
+        f"import-only process peak {result['import_peak_mb']:.0f} MB.",
+        "",
+        "| format | rays/pixel | rays | file MB | seconds | rays/s | × numpy write of same bytes | peak MB |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in result["rows"]:
+        lines.append(
+            f"| {r['format']} | {r['rays_per_pixel']} | {r['n_rays']:,} | {r['bytes'] / 1e6:.1f} | "
+            f"{r['seconds']:.2f} | {r['rays_per_s'] / 1e6:.2f} M | {r['ratio_to_numpy_write']:.1f} | {r['peak_mb']:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=2, help="runs per case (best kept)")
+    parser.add_argument("--large", action="store_true", help="add 1500 rays/pixel to Zemax (about 28 M rays, 0.9 GB)")
+    parser.add_argument("--json", type=Path, help="also write the results as JSON")
+    args = parser.parse_args()
+    cases = [(".sdf", 150), (".txt", 150)]
+    if args.large:
+        cases.append((".sdf", 1500))
+    result = bench(cases, args.repeat)
+    print(markdown(result))
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()
