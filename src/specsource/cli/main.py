@@ -64,6 +64,8 @@ def main(argv: list[str] | None = None) -> None:
 
     try:
         code = app(args=argv, prog_name="specsource", standalone_mode=False)
+        if code == 130:  # typer turns KeyboardInterrupt into a silent exit status 130
+            error_line("interrupted")
     except (typer.Abort, KeyboardInterrupt):
         error_line("interrupted")
         code = 130
