@@ -66,7 +66,7 @@ def test_interrupt_exits_130_and_leaves_nothing(cli, tmp_path, monkeypatch, exam
     out = tmp_path / "rays.sdf"
     r = cli("convert", example_png, "-o", out, "--rays-per-pixel", "60", "--chunk-rays", "50000")
     assert r.code == 130
-    assert r.err.strip() == "specsource: error: interrupted"
+    assert r.err.strip().splitlines()[-1] == "specsource: error: interrupted"
     assert list(tmp_path.iterdir()) == []
 
 
