@@ -73,7 +73,7 @@ class ConvertResult:
     seconds: float = 0.0
 
 
-_BYTES_PER_RAY = {"zemax": 32, "tracepro": 112, "npy": 40}
+_BYTES_PER_RAY = {"zemax": 32, "tracepro": 114, "npy": 40, "tm25": 32, "lighttools": 32}
 
 
 def convert(

@@ -18,7 +18,7 @@ from specsource.formats import (
 
 
 def test_registry() -> None:
-    assert sorted(FORMATS) == ["npy", "tracepro", "zemax"]
+    assert sorted(FORMATS) == ["lighttools", "npy", "tm25", "tracepro", "zemax"]
     assert FORMATS["zemax"].writer is ZemaxWriter
     assert FORMATS["tracepro"].writer is TraceProWriter
     assert FORMATS["npy"].writer is NpyWriter
@@ -50,12 +50,12 @@ def test_explicit_format_wins() -> None:
 
 def test_unknown_suffix_message() -> None:
     with pytest.raises(OptionError) as err:
-        infer_format("out/scene.ray")
+        infer_format("out/scene.xyz")
     assert err.value.option == "--format"
     assert str(err.value) == (
-        "--format: cannot tell the ray-file format of 'out/scene.ray' from its suffix '.ray'; "
-        "use --format (npy, tracepro, zemax) or one of the suffixes "
-        ".dat (zemax), .npy (npy), .sdf (zemax), .txt (tracepro)"
+        "--format: cannot tell the ray-file format of 'out/scene.xyz' from its suffix '.xyz'; "
+        "use --format (lighttools, npy, tm25, tracepro, zemax) or one of the suffixes "
+        ".dat (zemax), .npy (npy), .ray (lighttools), .sdf (zemax), .tm25ray (tm25), .txt (tracepro)"
     )
 
 
@@ -64,16 +64,16 @@ def test_no_suffix_message() -> None:
         infer_format("rays")
     assert str(err.value) == (
         "--format: cannot tell the ray-file format of 'rays', which has no suffix; "
-        "use --format (npy, tracepro, zemax) or one of the suffixes "
-        ".dat (zemax), .npy (npy), .sdf (zemax), .txt (tracepro)"
+        "use --format (lighttools, npy, tm25, tracepro, zemax) or one of the suffixes "
+        ".dat (zemax), .npy (npy), .ray (lighttools), .sdf (zemax), .tm25ray (tm25), .txt (tracepro)"
     )
 
 
 def test_unknown_format_name() -> None:
     with pytest.raises(OptionError) as err:
-        infer_format("a.sdf", "lighttools")
+        infer_format("a.sdf", "speos")
     assert str(err.value) == (
-        "--format: unknown format 'lighttools'; expected one of npy, tracepro, zemax"
+        "--format: unknown format 'speos'; expected one of lighttools, npy, tm25, tracepro, zemax"
     )
 
 

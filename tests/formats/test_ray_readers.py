@@ -55,7 +55,7 @@ def test_zero_byte_file(tmp_path: Path, name: str) -> None:
         read_rays(path)
     assert (
         str(err.value)
-        == f"{path}: empty file (0 bytes); expected a Zemax, TracePro or .npy ray file"
+        == f"{path}: empty file (0 bytes); expected a Zemax, TracePro, TM-25, LightTools or .npy ray file"
     )
 
 

@@ -74,9 +74,9 @@ def ray_file_info(path: Path, *, format: str | None = None) -> dict[str, Any]:
 
 
 def inspect_command(
-    rayfile: Annotated[Path, typer.Argument(help="Ray file (.txt, .sdf, .dat, .npy).")],
+    rayfile: Annotated[Path, typer.Argument(help="Ray file (.txt, .sdf, .dat, .tm25ray, .ray, .npy).")],
     format: Annotated[
-        str | None, typer.Option("--format", help="tracepro | zemax | npy (default: sniffed).")
+        str | None, typer.Option("--format", help="tracepro | zemax | tm25 | lighttools | npy (default: recognised from the content).")
     ] = None,
     json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:

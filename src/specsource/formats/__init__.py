@@ -1,4 +1,4 @@
-"""Ray-file writers and readers: TracePro text, Zemax OpticStudio binary, native ``.npy``.
+"""Ray-file writers and readers: TracePro, Zemax OpticStudio, IES TM-25, LightTools, ``.npy``.
 
 =============  ======================  ====================================================
 format         suffixes (for writing)  content
@@ -6,6 +6,9 @@ format         suffixes (for writing)  content
 ``tracepro``   ``.txt``                text, 8-line header, ``x y z l m n flux λ_µm``
 ``zemax``      ``.sdf``, ``.dat``      binary, 208-byte header; ``.sdf`` spectral (format
                                        2, per-ray λ in µm, W), ``.dat`` flux only (format 0)
+``tm25``       ``.tm25ray``            IES TM-25-13 binary, version 2013, per-ray λ in nm
+                                       (or the single-wavelength variant)
+``lighttools`` ``.ray``                LightTools binary ray data (``LTRF``), λ in nm
 ``npy``        ``.npy``                :data:`~specsource.rays.RAY_DTYPE` records, all fields
 =============  ======================  ====================================================
 
@@ -34,7 +37,9 @@ from specsource.formats.base import (
     sidecar_path,
     write_sidecar,
 )
+from specsource.formats.lighttools import LightToolsReader, LightToolsWriter
 from specsource.formats.native import NpyReader, NpyWriter
+from specsource.formats.tm25 import TM25Reader, TM25Writer
 from specsource.formats.tracepro import TraceProReader, TraceProWriter
 from specsource.formats.zemax import ZemaxReader, ZemaxWriter
 
@@ -42,11 +47,15 @@ __all__ = [
     "FORMATS",
     "UNITS",
     "FormatSpec",
+    "LightToolsReader",
+    "LightToolsWriter",
     "NpyReader",
     "NpyWriter",
     "RayFileInfo",
     "RayReader",
     "RayWriter",
+    "TM25Reader",
+    "TM25Writer",
     "TraceProReader",
     "TraceProWriter",
     "WriteSummary",

@@ -831,7 +831,8 @@ def infer_format(path: str | os.PathLike[str], format: str | None = None) -> str
     -------
     str
         A key of :data:`FORMATS`: ``.txt`` gives ``"tracepro"``, ``.sdf`` and ``.dat``
-        give ``"zemax"``, ``.npy`` gives ``"npy"`` (case-insensitive).
+        give ``"zemax"``, ``.tm25ray`` ``"tm25"``, ``.ray`` ``"lighttools"``, ``.npy``
+        ``"npy"`` (case-insensitive).
 
     Raises
     ------
@@ -904,7 +905,7 @@ def _resolve(path: str | os.PathLike[str], format: str | None) -> tuple[Path, Fo
     except OSError as exc:
         raise RayFileError(p, f"cannot read: {_os_reason(exc)}") from exc
     if size == 0:
-        raise RayFileError(p, "empty file (0 bytes); expected a Zemax, TracePro or .npy ray file")
+        raise RayFileError(p, "empty file (0 bytes); expected a Zemax, TracePro, TM-25, LightTools or .npy ray file")
     for spec in FORMATS.values():
         if spec.reader.sniff(head, size):
             return p, spec
@@ -915,7 +916,7 @@ def _resolve(path: str | os.PathLike[str], format: str | None) -> tuple[Path, Fo
         p,
         f"not a recognised ray file (starts with bytes {head[:8].hex(' ')}); expected a "
         "Zemax source file (int32 1010 or 8675309 at offset 0), TracePro text (first line "
-        "starting '!!' or '#') or a NumPy .npy file",
+        "starting '!!' or '#'), TM-25 ('TM25'), LightTools ('LTRF') or a NumPy .npy file",
     )
 
 

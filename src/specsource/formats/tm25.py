@@ -1,0 +1,692 @@
+"""IES TM-25 ray files (``.tm25ray``; ANSI/IES TM-25-13 layout, version 2013).
+
+Layout (``research/formats.md`` §3; all little-endian, float32 reals):
+
+=====  =====  ==========  =======================================================
+off    size   type        field (value specsource writes)
+=====  =====  ==========  =======================================================
+0      4      char[4]     file type ``TM25``
+4      4      int32       version (2013)
+8      4      int32       creation method (0 = simulation)
+12     4      f32         total luminous flux Φv, lm (photometric files; else NaN)
+16     4      f32         total radiant flux Φ, W (radiometric files; else NaN)
+20     8      uint64      number of rays
+28     28     char[28]    creation date and time, ISO 8601 ASCII, NUL-padded
+56     4      int32       ray start position (0 = unknown)
+60     4      int32       spectral data identifier: 2 = wavelength per ray,
+                          1 = one wavelength for all rays
+64     4      f32         single wavelength, nm (id 1; NaN for id 2)
+68     8      2×f32       min and max wavelength of the rays, nm
+76     12     3×int32     spectral tables, additional items, text bytes (0, 0, 0)
+88     168    —           reserved (0)
+256    32     8×int32     known-data flags: position, direction, radiant flux,
+                          wavelength, luminous flux, Stokes, tristimulus,
+                          spectrum index
+288    36000  9×4000 B    description: nine UTF-32LE text fields of 1000 code
+                          points, NUL-padded (see :data:`TEXT_FIELDS`)
+=====  =====  ==========  =======================================================
+
+Records follow at 36 288 (specsource writes no spectral tables, column labels or
+additional text): ``x y z kx ky kz Φ λ_nm`` (id 2, 32 bytes) or ``x y z kx ky kz Φ``
+(id 1, 28 bytes; Φ in W, or in lm for a photometric file), so the file size is
+exactly ``36288 + rays × record``.
+
+Which variant is written is decided when the writer is opened, from the
+``wavelengths_nm`` hint: exactly one distinct wavelength gives the single-wavelength
+variant (id 1), anything else (or no hint) a wavelength per ray (id 2).  TM-25 allows
+a wavelength per ray with radiant flux only, so photometric rays need the
+single-wavelength variant.
+
+The reader takes any TM-25-13 file: it walks the spectral tables (each padded block
+to a multiple of 32 bytes), the 512-byte column labels and the additional text to
+find where the rays start, lays the record out from the flags, and checks
+``start + rays × record == file size``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import struct
+from collections.abc import Iterable, Iterator, Mapping
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any, BinaryIO, Final
+
+import numpy as np
+
+from specsource._version import __version__
+from specsource.errors import OptionError, RayFileError
+from specsource.formats.base import (
+    FormatSpec,
+    RayFileInfo,
+    RayReader,
+    RayWriter,
+    Units,
+    _json_default,
+    register_format,
+)
+from specsource.rays import RayBatch
+
+__all__ = [
+    "DATA_OFFSET",
+    "FILE_TYPE",
+    "PER_RAY_WAVELENGTH",
+    "SINGLE_WAVELENGTH",
+    "TEXT_FIELDS",
+    "TEXT_FIELD_CODE_POINTS",
+    "TM25",
+    "VERSION",
+    "TM25Reader",
+    "TM25Writer",
+]
+
+#: The first four bytes of every TM-25 file.
+FILE_TYPE: Final = b"TM25"
+#: The file version specsource writes and reads (TM-25-13).
+VERSION: Final = 2013
+#: Spectral data identifier: one wavelength (header) for all rays.
+SINGLE_WAVELENGTH: Final = 1
+#: Spectral data identifier: a wavelength column, nm, in every record.
+PER_RAY_WAVELENGTH: Final = 2
+#: The nine UTF-32 description fields (4.7.3.1-9), in file order, by their keyword names.
+TEXT_FIELDS: Final = (
+    "light_source_name",
+    "manufacturer",
+    "model_creator",
+    "creator",
+    "software",
+    "camera",
+    "operating_conditions",
+    "additional_info",
+    "data_reference",
+)
+#: Each description field holds at most this many code points (4000 bytes of UTF-32).
+TEXT_FIELD_CODE_POINTS: Final = 1000
+
+_HEADER = struct.Struct("<4s2i2fQ28s2i3f3i168x")
+_FLAGS = struct.Struct("<8i")
+_HEADER_SIZE: Final = 256
+_FIELD_BYTES: Final = 4 * TEXT_FIELD_CODE_POINTS
+#: Offset of the first variable block (and of the rays in specsource's files).
+DATA_OFFSET: Final = _HEADER_SIZE + _FLAGS.size + len(TEXT_FIELDS) * _FIELD_BYTES
+assert _HEADER.size == _HEADER_SIZE and DATA_OFFSET == 36288
+_LABEL_BYTES: Final = 512
+_DATE_BYTES: Final = 28
+_FLAG_NAMES: Final = (
+    "position",
+    "direction",
+    "radiant_flux",
+    "wavelength",
+    "luminous_flux",
+    "stokes",
+    "tristimulus",
+    "spectrum_index",
+)
+_NAN: Final = float("nan")
+_ENCODE_RAYS: Final = 1 << 18  # rays per encoded block (bounded scratch memory)
+
+
+# --------------------------------------------------------------------------- text fields
+
+
+def _text_field(text: str) -> bytes:
+    """UTF-32LE, at most 1000 code points, NUL-padded to 4000 bytes.
+
+    NUL characters (the field terminator) are dropped and lone surrogates (which
+    UTF-32 cannot hold) become U+FFFD.
+    """
+    clean = "".join("\ufffd" if 0xD800 <= ord(c) <= 0xDFFF else c for c in text if c != "\0")
+    return clean[:TEXT_FIELD_CODE_POINTS].encode("utf-32-le").ljust(_FIELD_BYTES, b"\0")
+
+
+def _decode_utf32(raw: bytes) -> str:
+    """A NUL-terminated (or full) UTF-32LE field; undecodable code points become U+FFFD."""
+    units = np.frombuffer(raw[: len(raw) // 4 * 4], "<u4")
+    end = np.flatnonzero(units == 0)
+    stop = int(end[0]) if len(end) else len(units)
+    return raw[: 4 * stop].decode("utf-32-le", errors="replace")
+
+
+def _as_text(option: str, value: object) -> str:
+    """A description field's text: str, path, or (compact JSON of) a mapping or list."""
+    if value is None:
+        return ""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if isinstance(value, Mapping | list | tuple):
+        try:
+            return json.dumps(value, separators=(",", ":"), default=_json_default, allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise OptionError(option, f"cannot be written as JSON: {exc}") from exc
+    raise OptionError(option, f"expected text, got {type(value).__name__}")
+
+
+def _metadata_defaults(metadata: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Description fields taken from a convert()-style sidecar payload, when present."""
+    if not metadata:
+        return {}
+    out: dict[str, Any] = {}
+    image = metadata.get("image")
+    if isinstance(image, Mapping) and image.get("path") is not None:
+        out["data_reference"] = image["path"]
+    elif isinstance(image, str | os.PathLike):
+        out["data_reference"] = image
+    if metadata.get("options") is not None:
+        out["additional_info"] = metadata["options"]
+    return out
+
+
+def _date_field(option: str, value: datetime | str | None) -> bytes:
+    """The 28-byte creation-date field: ISO 8601 ASCII, NUL-padded."""
+    if value is None:
+        epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+        value = datetime.fromtimestamp(int(epoch), UTC) if epoch.isdigit() else datetime.now(UTC)
+    if isinstance(value, datetime):
+        if value.tzinfo is not None:
+            value = value.astimezone(UTC)
+            text = value.strftime("%Y-%m-%dT%H:%M:%SZ")
+        else:
+            text = value.strftime("%Y-%m-%dT%H:%M:%S")
+    elif isinstance(value, str):
+        text = value
+    else:
+        raise OptionError(
+            option, f"expected a datetime or an ISO 8601 string, got {type(value).__name__}"
+        )
+    if len(text) > _DATE_BYTES or not all(" " <= c <= "~" for c in text):
+        raise OptionError(
+            option,
+            f"{text!r} is not an ASCII date of at most {_DATE_BYTES} characters "
+            "(e.g. '2025-01-01T12:00:00Z')",
+        )
+    return text.encode("ascii").ljust(_DATE_BYTES, b"\0")
+
+
+def _distinct_wavelengths(values: Iterable[float] | None) -> tuple[float, ...] | None:
+    """The hint's distinct float32 wavelengths, sorted; None when there is no hint."""
+    if values is None:
+        return None
+    try:
+        arr = np.asarray(list(values), np.float64).ravel()
+    except (TypeError, ValueError) as exc:
+        raise OptionError("wavelengths_nm", f"expected numbers (nm): {exc}") from exc
+    if not (np.isfinite(arr) & (arr > 0)).all():
+        raise OptionError(
+            "wavelengths_nm", f"expected finite wavelengths > 0 nm, got {arr.tolist()}"
+        )
+    if len(arr) == 0:
+        return None
+    return tuple(float(w) for w in np.unique(arr.astype(np.float32)))
+
+
+def _f32_or_none(value: float) -> float | None:
+    """A header real, with the NaN "unknown" sentinel as None."""
+    return None if math.isnan(value) else value
+
+
+# --------------------------------------------------------------------------- writer
+
+
+class TM25Writer(RayWriter):
+    """Write an IES TM-25 ray file (version 2013).
+
+    Parameters
+    ----------
+    path
+        The file (``.tm25ray`` by convention).
+    wavelengths_nm
+        The wavelengths the rays will carry, if known before writing (a hint; the
+        rays are not buffered to find out).  Exactly one distinct value selects the
+        single-wavelength variant (spectral data identifier 1: the wavelength in the
+        header, 7-column records; every ray must then have that wavelength).  None,
+        empty or several values select a wavelength per ray (identifier 2, 8-column
+        records; every ray needs a wavelength > 0) — valid even if all rays turn out
+        to share one wavelength.
+    light_source_name, manufacturer, model_creator, creator, software, camera, operating_conditions, additional_info, data_reference
+        The nine UTF-32 description fields 4.7.3.1-9 (name of the light source,
+        its manufacturer, creator of the source model, creator of the ray file,
+        equipment / software, camera, operating conditions, additional
+        information, data reference).  Text, a path, or — for any of them, meant
+        for ``additional_info`` — a mapping or list written as compact JSON.  Each
+        is truncated to :data:`TEXT_FIELD_CODE_POINTS` (1000) code points, so long
+        JSON may be cut (the sidecar keeps it whole).  Defaults:
+        ``light_source_name`` = ``description``; ``software`` =
+        ``"specsource <version>"``; ``data_reference`` = ``metadata["image"]["path"]``
+        and ``additional_info`` = ``metadata["options"]`` when ``metadata`` has
+        them; the others empty.
+    creation_date
+        The header's creation date: a datetime (aware ones are written in UTC as
+        ``YYYY-MM-DDThh:mm:ssZ``) or an ASCII string of at most 28 characters.  None
+        takes ``SOURCE_DATE_EPOCH`` when that environment variable is set (for
+        reproducible files), else the time the writer is opened.
+    creation_method
+        0 (simulation, default) or 1 (measurement).
+    description
+        Default for ``light_source_name``.
+    units
+        ``"radiometric"`` (W) or ``"photometric"`` (lm; the single-wavelength
+        variant only).
+    metadata
+        Written to the JSON sidecar on close (see :class:`~specsource.formats.base.RayWriter`).
+
+    Raises
+    ------
+    OptionError
+        If photometric units are asked for with a wavelength per ray (TM-25 allows
+        per-ray wavelengths with radiant flux only), or an option is invalid.
+    RayFileError
+        If the file cannot be created.
+    """
+
+    format_name = "tm25"
+    suffixes = (".tm25ray",)
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        wavelengths_nm: Iterable[float] | None = None,
+        light_source_name: object = None,
+        manufacturer: object = None,
+        model_creator: object = None,
+        creator: object = None,
+        software: object = None,
+        camera: object = None,
+        operating_conditions: object = None,
+        additional_info: object = None,
+        data_reference: object = None,
+        creation_date: datetime | str | None = None,
+        creation_method: int = 0,
+        description: str = "",
+        units: Units = "radiometric",
+        metadata: Mapping[str, Any] | None = None,
+    ) -> None:
+        hint = _distinct_wavelengths(wavelengths_nm)
+        self.wavelengths_hint_nm = hint
+        self.single_wavelength_nm: float | None = hint[0] if hint and len(hint) == 1 else None
+        self.spectral_id = (
+            SINGLE_WAVELENGTH if self.single_wavelength_nm is not None else PER_RAY_WAVELENGTH
+        )
+        if units == "photometric" and self.spectral_id == PER_RAY_WAVELENGTH:
+            raise OptionError(
+                "--units",
+                "photometric (lm) rays cannot go in a TM-25 file with a wavelength per ray "
+                "(spectral data identifier 2 requires radiant flux); use --units radiometric, "
+                "or one wavelength (the single-wavelength variant holds lumens)",
+            )
+        if isinstance(creation_method, bool) or creation_method not in (0, 1):
+            raise OptionError(
+                "creation_method",
+                f"expected 0 (simulation) or 1 (measurement), got {creation_method!r}",
+            )
+        self.creation_method = int(creation_method)
+        given = {
+            "light_source_name": light_source_name,
+            "manufacturer": manufacturer,
+            "model_creator": model_creator,
+            "creator": creator,
+            "software": software,
+            "camera": camera,
+            "operating_conditions": operating_conditions,
+            "additional_info": additional_info,
+            "data_reference": data_reference,
+        }
+        defaults = {
+            "light_source_name": description,
+            "software": f"specsource {__version__}",
+            **_metadata_defaults(metadata),
+        }
+        #: The description fields as written (before truncation), by name.
+        self.text_fields: dict[str, str] = {
+            name: _as_text(name, given[name] if given[name] is not None else defaults.get(name))
+            for name in TEXT_FIELDS
+        }
+        self._description_block = b"".join(
+            _text_field(self.text_fields[name]) for name in TEXT_FIELDS
+        )
+        self._date = _date_field("creation_date", creation_date)
+        super().__init__(path, description=description, units=units, metadata=metadata)
+
+    @property
+    def creation_date(self) -> str:
+        """The header's creation-date text."""
+        return self._date.rstrip(b"\0").decode("ascii")
+
+    def _header_bytes(self) -> bytes:
+        total = float(np.float32(self.total_flux))
+        photometric = self.units == "photometric"
+        if self.single_wavelength_nm is not None:
+            single = lo = hi = self.single_wavelength_nm
+        else:
+            single = _NAN
+            if self.n_rays:
+                lo, hi = self._wl_min, self._wl_max
+            elif self.wavelengths_hint_nm:
+                lo, hi = self.wavelengths_hint_nm[0], self.wavelengths_hint_nm[-1]
+            else:
+                lo = hi = _NAN
+        header = _HEADER.pack(
+            FILE_TYPE,
+            VERSION,
+            self.creation_method,
+            total if photometric else _NAN,  # Φv, lm
+            _NAN if photometric else total,  # Φ, W
+            self.n_rays,
+            self._date,
+            0,  # ray start position: unknown
+            self.spectral_id,
+            single,
+            lo,
+            hi,
+            0,  # spectral tables
+            0,  # additional items
+            0,  # additional text bytes
+        )
+        flags = _FLAGS.pack(
+            1,  # position
+            1,  # direction
+            0 if photometric else 1,  # radiant flux
+            1 if self.spectral_id == PER_RAY_WAVELENGTH else 0,  # wavelength
+            1 if photometric else 0,  # luminous flux
+            0,  # Stokes
+            0,  # tristimulus
+            0,  # spectrum index
+        )
+        return header + flags + self._description_block
+
+    def _check_rays(self, batch: RayBatch) -> None:
+        wl = batch.wavelength_nm
+        if self.single_wavelength_nm is not None:
+            wrong = wl != np.float32(self.single_wavelength_nm)
+            if wrong.any():
+                raise RayFileError(
+                    self.path,
+                    f"{int(wrong.sum())} rays have other wavelengths than the single wavelength "
+                    f"{self.single_wavelength_nm:g} nm the file was opened for (e.g. "
+                    f"{float(wl[np.argmax(wrong)]):g} nm); give every wavelength in "
+                    "wavelengths_nm, or none, to write a wavelength per ray",
+                )
+        elif not (wl > 0).all():
+            raise RayFileError(
+                self.path,
+                "rays with wavelength 0 nm (unknown) cannot go in a TM-25 file with a "
+                "wavelength per ray; give the wavelength in wavelengths_nm for the "
+                "single-wavelength variant",
+            )
+
+    def _write_rays(self, fh: BinaryIO, batch: RayBatch) -> None:
+        per_ray = self.spectral_id == PER_RAY_WAVELENGTH
+        n_floats = 8 if per_ray else 7
+        columns = (batch.x_mm, batch.y_mm, batch.z_mm, batch.l, batch.m, batch.n, batch.flux)
+        for start in range(0, len(batch), _ENCODE_RAYS):
+            stop = min(start + _ENCODE_RAYS, len(batch))
+            part = np.empty((stop - start, n_floats), "<f4")
+            for j, column in enumerate(columns):
+                part[:, j] = column[start:stop]
+            if per_ray:
+                part[:, 7] = batch.wavelength_nm[start:stop]
+            fh.write(memoryview(part).cast("B"))
+
+
+# --------------------------------------------------------------------------- reader
+
+
+class TM25Reader(RayReader):
+    """Read IES TM-25-13 ray files (any flags, spectral tables, labels and text)."""
+
+    format_name = "tm25"
+
+    def sniff(self, head: bytes, size: int) -> bool:
+        """True when the file starts with ``TM25``."""
+        return head[:4] == FILE_TYPE
+
+    def _header(self, path: Path) -> dict[str, Any]:
+        size = path.stat().st_size
+        if size < DATA_OFFSET:
+            raise RayFileError(
+                path,
+                f"file size {size} is smaller than the {DATA_OFFSET}-byte TM-25 header "
+                "(256-byte header, 32-byte flags, 36000-byte description); truncated file",
+            )
+        with open(path, "rb") as fh:
+            raw = fh.read(DATA_OFFSET)
+            v = _HEADER.unpack_from(raw)
+            flags = dict(zip(_FLAG_NAMES, _FLAGS.unpack_from(raw, _HEADER_SIZE), strict=True))
+            header = self._check_fixed(path, v, flags)
+            header.update(
+                {
+                    name: _decode_utf32(raw[offset : offset + _FIELD_BYTES])
+                    for name, offset in zip(
+                        TEXT_FIELDS,
+                        range(_HEADER_SIZE + _FLAGS.size, DATA_OFFSET, _FIELD_BYTES),
+                        strict=True,
+                    )
+                }
+            )
+            start = self._variable_blocks(path, fh, size, header)
+        columns = self._columns(header, stokes=6)
+        n_rays = header["n_rays"]
+        expected = start + n_rays * 4 * len(columns)
+        if size != expected and flags["stokes"]:
+            short = self._columns(header, stokes=3)  # Boxler's reading of the Stokes flag
+            if start + n_rays * 4 * len(short) == size:
+                columns, expected = short, size
+        if size != expected:
+            raise RayFileError(
+                path,
+                f"file size {size} does not match {start} + {n_rays} × {4 * len(columns)} bytes "
+                f"= {expected} (header: {n_rays} rays, {len(columns)} columns per ray); "
+                "truncated or not a TM-25 ray file",
+            )
+        header["columns"] = tuple(columns)
+        header["record_bytes"] = 4 * len(columns)
+        header["data_offset"] = start
+        return header
+
+    @staticmethod
+    def _check_fixed(path: Path, v: tuple[Any, ...], flags: dict[str, int]) -> dict[str, Any]:
+        """Check the 256-byte header and the flags; the header fields by name."""
+        (magic, version, method, phi_v, phi, n_rays, date, start_pos, spectral_id,
+         single, lo, hi, n_tables, n_items, text_bytes) = v  # fmt: skip
+        if magic != FILE_TYPE:
+            raise RayFileError(
+                path, f"file type {magic!r} at offset 0; expected b'TM25' (an IES TM-25 ray file)"
+            )
+        if version != VERSION:
+            raise RayFileError(
+                path,
+                f"version {version} at offset 4; expected 2013 (the TM-25-13 layout, the "
+                "only one documented)",
+            )
+        for offset, name in zip(range(256, 288, 4), _FLAG_NAMES, strict=True):
+            if flags[name] not in (0, 1):
+                raise RayFileError(
+                    path, f"{name} flag {flags[name]} at offset {offset}; expected 0 or 1"
+                )
+        if not (flags["position"] and flags["direction"]):
+            raise RayFileError(
+                path,
+                f"position and direction flags (offsets 256, 260) are {flags['position']}, "
+                f"{flags['direction']}; expected 1, 1 (every TM-25 ray has both)",
+            )
+        if not (flags["radiant_flux"] or flags["luminous_flux"]):
+            raise RayFileError(
+                path,
+                "neither the radiant nor the luminous flux flag (offsets 264, 272) is set; "
+                "expected at least one",
+            )
+        if spectral_id not in range(5):
+            raise RayFileError(
+                path, f"spectral data identifier {spectral_id} at offset 60; expected 0 to 4"
+            )
+        if spectral_id == SINGLE_WAVELENGTH and not single > 0:
+            raise RayFileError(
+                path,
+                f"single wavelength {single} nm at offset 64; expected > 0 with spectral data "
+                "identifier 1",
+            )
+        if spectral_id == PER_RAY_WAVELENGTH and not flags["wavelength"]:
+            raise RayFileError(
+                path,
+                "spectral data identifier 2 (wavelength per ray) but the wavelength flag "
+                "(offset 268) is 0",
+            )
+        if spectral_id in (3, 4) and n_tables < 1:
+            raise RayFileError(
+                path,
+                f"spectral data identifier {spectral_id} needs spectral tables, but their "
+                f"number (offset 76) is {n_tables}",
+            )
+        for offset, what, count in ((76, "spectral tables", n_tables),
+                                    (80, "additional items", n_items),
+                                    (84, "additional text bytes", text_bytes)):  # fmt: skip
+            if count < 0:
+                raise RayFileError(path, f"{what} {count} at offset {offset}; expected >= 0")
+        return {
+            "file_type": magic.decode("ascii"),
+            "version": version,
+            "creation_method": method,
+            "luminous_flux_lm": _f32_or_none(phi_v),
+            "radiant_flux_w": _f32_or_none(phi),
+            "n_rays": n_rays,
+            "creation_date": date.split(b"\0", 1)[0].decode("ascii", "replace"),
+            "ray_start_position": start_pos,
+            "spectral_data_id": spectral_id,
+            "single_wavelength_nm": _f32_or_none(single),
+            "min_wavelength_nm": _f32_or_none(lo),
+            "max_wavelength_nm": _f32_or_none(hi),
+            "n_spectral_tables": n_tables,
+            "n_additional_items": n_items,
+            "additional_text_bytes": text_bytes,
+            "flags": flags,
+        }
+
+    @staticmethod
+    def _variable_blocks(path: Path, fh: BinaryIO, size: int, header: dict[str, Any]) -> int:
+        """Read the spectral tables, column labels and text; the offset of the rays."""
+        offset = DATA_OFFSET
+        tables: list[dict[str, np.ndarray]] = []
+        for i in range(header["n_spectral_tables"]):
+            if offset + 4 > size:
+                raise RayFileError(
+                    path,
+                    f"spectral table {i + 1} of {header['n_spectral_tables']} at offset {offset} "
+                    f"is past the end of the file ({size} bytes); truncated file",
+                )
+            fh.seek(offset)
+            (n_pairs,) = struct.unpack("<i", fh.read(4))
+            if n_pairs < 1 or offset + 4 + 8 * n_pairs > size:
+                raise RayFileError(
+                    path,
+                    f"spectral table {i + 1} at offset {offset} has {n_pairs} entries; expected "
+                    "at least 1 that fit in the file",
+                )
+            pairs = np.frombuffer(fh.read(8 * n_pairs), "<f4").reshape(n_pairs, 2)
+            tables.append({"wavelength_nm": pairs[:, 0].copy(), "weight": pairs[:, 1].copy()})
+            offset += 4 + 8 * n_pairs
+        offset = DATA_OFFSET + -(-(offset - DATA_OFFSET) // 32) * 32  # padded to 32 bytes
+        n_items, text_bytes = header["n_additional_items"], header["additional_text_bytes"]
+        end = offset + _LABEL_BYTES * n_items + text_bytes
+        if end > size:
+            raise RayFileError(
+                path,
+                f"file size {size} is smaller than the {end} bytes its header blocks need "
+                f"({header['n_spectral_tables']} spectral tables, {n_items} column labels, "
+                f"{text_bytes} text bytes) before any ray; truncated or not a TM-25 ray file",
+            )
+        fh.seek(offset)
+        labels = [_decode_utf32(fh.read(_LABEL_BYTES)) for _ in range(n_items)]
+        text = _decode_utf32(fh.read(text_bytes)) if text_bytes else ""
+        offset = end
+        header["spectral_tables"] = tables
+        header["column_labels"] = labels
+        header["additional_text"] = text
+        return offset
+
+    @staticmethod
+    def _columns(header: dict[str, Any], stokes: int) -> list[str]:
+        """The record's column names in file order (the Stokes flag adds ``stokes`` columns)."""
+        flags = header["flags"]
+        columns = ["x", "y", "z", "kx", "ky", "kz"]
+        if flags["radiant_flux"]:
+            columns.append("radiant_flux")
+        if flags["wavelength"]:
+            columns.append("wavelength_nm")
+        if flags["luminous_flux"]:
+            columns.append("luminous_flux")
+        if flags["stokes"]:
+            polarisation = ["S1", "S2", "S3", "ellipse_x", "ellipse_y", "ellipse_z"]
+            columns += polarisation[:stokes]
+        if flags["tristimulus"]:
+            columns += ["tristimulus_X", "tristimulus_Z"]
+        if flags["spectrum_index"]:
+            columns.append("spectrum_index")
+        columns += header["column_labels"]
+        return columns
+
+    def probe(self, path: Path) -> RayFileInfo:
+        """Read and check the header, the variable blocks and the file size."""
+        header = self._header(path)
+        return RayFileInfo(
+            path=path,
+            format=self.format_name,
+            n_rays=header["n_rays"],
+            header=header,
+            units="radiometric" if header["flags"]["radiant_flux"] else "photometric",
+            has_wavelengths=bool(header["flags"]["wavelength"]),
+        )
+
+    def iter_chunks(self, path: Path, chunk_rays: int) -> Iterator[RayBatch]:
+        """Check the header, then yield the rays from a read-only memory map."""
+        header = self._header(path)
+        return self._chunks(path, header, chunk_rays)
+
+    @staticmethod
+    def _chunks(path: Path, header: dict[str, Any], chunk_rays: int) -> Iterator[RayBatch]:
+        n_rays = header["n_rays"]
+        if n_rays == 0:
+            return
+        columns = list(header["columns"])
+        flux_col = columns.index(
+            "radiant_flux" if header["flags"]["radiant_flux"] else "luminous_flux"
+        )
+        wl_col = columns.index("wavelength_nm") if header["flags"]["wavelength"] else None
+        single = header["single_wavelength_nm"]
+        constant = np.float32(
+            single if header["spectral_data_id"] == SINGLE_WAVELENGTH and single else 0.0
+        )
+        records = np.memmap(
+            path, "<f4", "r", offset=header["data_offset"], shape=(n_rays, len(columns))
+        )
+        try:
+            for start in range(0, n_rays, chunk_rays):
+                part = records[start : start + chunk_rays]
+                yield RayBatch(
+                    x_mm=part[:, 0],
+                    y_mm=part[:, 1],
+                    z_mm=part[:, 2],
+                    l=part[:, 3],
+                    m=part[:, 4],
+                    n=part[:, 5],
+                    flux=part[:, flux_col],
+                    wavelength_nm=(
+                        part[:, wl_col] if wl_col is not None else np.full(len(part), constant)
+                    ),
+                )
+        finally:
+            del records
+
+
+TM25 = register_format(
+    FormatSpec(
+        name="tm25",
+        writer=TM25Writer,
+        reader=TM25Reader(),
+        suffixes=TM25Writer.suffixes,
+        description="IES TM-25-13 ray file (.tm25ray), wavelength per ray in nm (or one)",
+    )
+)
