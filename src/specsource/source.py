@@ -175,15 +175,22 @@ def convert(
         chunk_rays=config.chunk_rays,
         temp_dir=output.parent,
     )
+    options_record = config.to_dict() | scene.to_dict() | {"seed": seed}
+    extra: dict[str, Any] = {}
+    if fmt == "tm25":  # the TM-25 header records the wavelengths and its text fields the provenance
+        extra = {
+            "wavelengths_nm": sorted(per_wavelength),
+            "data_reference": str(img.path),
+            "additional_info": options_record,
+        }
     done = 0
-    with open_writer(output, fmt, description=description, units=config.units) as writer:
+    with open_writer(output, fmt, description=description, units=config.units, **extra) as writer:
         for batch in rays:
             writer.write(batch)
             done += len(batch)
             if progress is not None:
                 progress(done, plan.n_rays)
     summary = writer.summary
-    options_record = config.to_dict() | scene.to_dict() | {"seed": seed}
     sidecar = write_sidecar(
         output,
         {

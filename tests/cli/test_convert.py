@@ -171,3 +171,17 @@ def test_help_runs_in_a_fresh_process_quickly():
         capture_output=True, text=True, check=True,
     )
     assert proc.stdout.strip() == "[]"  # import specsource stays light
+
+
+@pytest.mark.parametrize("suffix", [".tm25ray", ".ray"])
+def test_convert_to_tm25_and_lighttools(cli, small_png, tmp_path, suffix):
+    out = tmp_path / f"rays{suffix}"
+    r = cli("convert", small_png, "-o", out, "--rays-per-pixel", "3", "--seed", "1", "--json")
+    assert r.code == 0, r.err
+    rays = read_rays(out)
+    assert len(rays) == json.loads(r.out)["n_rays"]
+    np.testing.assert_array_equal(np.unique(rays.wavelength_nm), np.float32([464, 549, 611]))
+    if suffix == ".tm25ray":
+        raw = out.read_bytes()
+        text = raw[288 : 288 + 9 * 4000].decode("utf-32-le")
+        assert str(small_png) in text and '"rays-per-pixel":3' in text.replace(" ", "")
