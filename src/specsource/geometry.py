@@ -152,7 +152,8 @@ class Scene:
     def pixel_points_mm(
         self, nx: int, ny: int, row: np.ndarray, col: np.ndarray, a: np.ndarray, b: np.ndarray
     ) -> np.ndarray:
-        """Points ``P(i, j, a, b)`` in the pixels of an ``nx × ny`` image, ``(N, 3)`` mm.
+        """Points ``P(i, j, a, b)`` in the pixels of an ``nx × ny`` image, ``(N, 3)`` mm
+        (a transposed view of a C-contiguous ``(3, N)`` array).
 
         Parameters
         ----------
@@ -163,11 +164,17 @@ class Scene:
         a, b : (N,) array_like of float
             Position inside the pixel, each in [0, 1): ``a`` along the row, ``b`` down.
         """
-        s = (np.asarray(col, np.float64) + a) / nx - 0.5
-        t = 0.5 - (np.asarray(row, np.float64) + b) / ny
+        s = ((np.asarray(col, np.float64) + a) / nx - 0.5) * self.width_mm
+        t = (0.5 - (np.asarray(row, np.float64) + b) / ny) * self.height_mm
         o = np.asarray(self.origin_mm)
         _, u, h = self._frame
-        return o + (s * self.width_mm)[:, None] * h + (t * self.height_mm)[:, None] * u
+        # Component by component into a (3, N) array: much faster than (N, 1) × (3,) broadcasts.
+        out = np.empty((3, s.shape[0]))
+        for k in range(3):
+            np.multiply(s, h[k], out=out[k])
+            out[k] += t * u[k]
+            out[k] += o[k]
+        return out.T
 
     def pixel_area_mm2(self, nx: int, ny: int) -> float:
         """Area of one pixel, mm²."""
@@ -282,7 +289,8 @@ class Target:
         return 0.5 * (abs(dh) * float(self.width_mm) + abs(du) * float(self.height_mm))  # type: ignore[arg-type]
 
     def sample_points_mm(self, u1: np.ndarray, u2: np.ndarray) -> np.ndarray:
-        """Map uniform ``(u1, u2) ∈ [0, 1)²`` to uniform points on the aperture, ``(N, 3)`` mm.
+        """Map uniform ``(u1, u2) ∈ [0, 1)²`` to uniform points on the aperture, ``(N, 3)`` mm
+        (a transposed view of a C-contiguous ``(3, N)`` array).
 
         A circle uses ``r = R·√u1``, ``φ = 2π·u2``; a rectangle
         ``C + (u1 − ½)·w·ĥ_a + (u2 − ½)·h·û_a``.
@@ -296,7 +304,12 @@ class Target:
         else:
             x = (u1 - 0.5) * float(self.width_mm)  # type: ignore[arg-type]
             y = (u2 - 0.5) * float(self.height_mm)  # type: ignore[arg-type]
-        return c + x[:, None] * h + y[:, None] * u
+        out = np.empty((3, x.shape[0]))
+        for k in range(3):
+            np.multiply(x, h[k], out=out[k])
+            out[k] += y * u[k]
+            out[k] += c[k]
+        return out.T
 
     def check_one_side_of(self, scene: Scene) -> float:
         """Signed distance of the target centre from the scene plane; error if it straddles it.

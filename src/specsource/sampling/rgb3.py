@@ -158,31 +158,40 @@ def iter_rgb3_rays(
         counts = plan.counts[rows, cols]
         bw = counts.shape[1]
         flat = counts.reshape(-1)
-        # (pixel, channel) cell of every ray of the block, in ray order.
+        # The (pixel, channel) cells of rays start..stop of the block, in ray order.
         ends = np.cumsum(flat)
-        c = np.searchsorted(ends, np.arange(task.start, task.stop), side="right")
-        pix, ch = np.divmod(c, 3)
-        row = rows.start + pix // bw
-        col = cols.start + pix % bw
+        c0, c1 = (int(v) for v in np.searchsorted(ends, [task.start, task.stop - 1], side="right"))
+        reps = flat[c0 : c1 + 1].copy()
+        reps[0] = min(int(ends[c0]), task.stop) - task.start
+        if c1 > c0:
+            reps[-1] = task.stop - int(ends[c1 - 1])
+        cell = np.arange(c0, c1 + 1)
+        pix = cell // 3
+        row = np.repeat(rows.start + pix // bw, reps)
+        col = np.repeat(cols.start + pix % bw, reps)
+        ch = np.repeat(cell % 3, reps)
         ab = task.rng(seed, Purpose.PIXEL_POINT, 2, frame=frame).random((task.n, 2))
         uv = task.rng(seed, Purpose.APERTURE_POINT, 2, frame=frame).random((task.n, 2))
         keys = task.rng(seed, Purpose.ORDER_KEY, 1, frame=frame).random(task.n)
-        x = scene.pixel_points_mm(nx, ny, row, col, ab[:, 0], ab[:, 1])
-        y = target.sample_points_mm(uv[:, 0], uv[:, 1])
+        x = scene.pixel_points_mm(nx, ny, row, col, ab[:, 0], ab[:, 1]).T  # (3, N)
+        y = target.sample_points_mm(uv[:, 0], uv[:, 1]).T
         d = y - x
-        r2 = np.einsum("ij,ij->i", d, d)
-        d /= np.sqrt(r2)[:, None]
-        cos_t = np.abs(d @ n_hat)
-        cos_a = np.abs(d @ na_hat)
+        r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        d /= np.sqrt(r2)
+        cos_t = np.abs(n_hat[0] * d[0] + n_hat[1] * d[1] + n_hat[2] * d[2])
+        cos_a = np.abs(na_hat[0] * d[0] + na_hat[1] * d[1] + na_hat[2] * d[2])
         radiance = plan.radiance[rows, cols].reshape(-1)
-        flux = radiance[c] * (cos_t / np.pi) * (cos_a * area_a / r2) / flat[c]
+        # Φ = w·L(C) · (cos θ / π) · (cos θ_a · A_a / r²) / N
+        n_cell = flat[cell]
+        per_cell = np.divide(radiance[cell], np.pi * n_cell, out=np.zeros(cell.size), where=n_cell > 0)
+        flux = np.repeat(per_cell, reps) * cos_t * cos_a * (area_a / r2)
         batch = RayBatch(
-            x_mm=y[:, 0],
-            y_mm=y[:, 1],
-            z_mm=y[:, 2],
-            l=d[:, 0],
-            m=d[:, 1],
-            n=d[:, 2],
+            x_mm=y[0],
+            y_mm=y[1],
+            z_mm=y[2],
+            l=d[0],
+            m=d[1],
+            n=d[2],
             flux=flux,
             wavelength_nm=wavelengths[ch],
             row=row,
