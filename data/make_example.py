@@ -26,17 +26,21 @@ FRAME_CODE = 24
 
 
 def patch_srgb() -> np.ndarray:
-    """The 24 patches as linear sRGB (D65), in card order (row-major, dark skin first)."""
+    """The 24 patches as linear sRGB (D65), in card order (row-major, dark skin first).
+
+    XYZ = Σ R(λ)·E(λ)·x̄(λ) / Σ E(λ)·ȳ(λ) on the 5 nm grid 380-780 nm where all three
+    tables have samples (no interpolation, no colour-science integration tables).
+    """
     import colour
 
-    shape = colour.SpectralShape(380, 780, 5)
-    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"].copy().align(shape)
-    d65 = colour.SDS_ILLUMINANTS["D65"].copy().align(shape)
+    wl = np.arange(380.0, 781.0, 5.0)
+    cmf = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"][wl]
+    d65 = colour.SDS_ILLUMINANTS["D65"][wl]
     ohta = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]
-    xyz = np.array(
-        [colour.sd_to_XYZ(sd.copy().align(shape), cmfs, d65) / 100.0 for sd in ohta.values()]
-    )
-    rgb = colour.XYZ_to_RGB(xyz, "sRGB", colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"])
+    refl = np.array([sd[wl] for sd in ohta.values()])
+    xyz = (refl * d65) @ cmf / (d65 @ cmf[:, 1])
+    white = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
+    rgb = colour.XYZ_to_RGB(xyz, "sRGB", white)
     return np.clip(rgb, 0.0, 1.0)
 
 
