@@ -145,13 +145,12 @@ def test_null_reader_refused(tmp_path):
 
 
 @pytest.mark.parametrize("suffix", ["mov", "mp4"])
-def test_video_not_supported_yet(tmp_path, suffix):
+def test_corrupt_video_is_one_line_error(tmp_path, suffix):
     path = tmp_path / f"clip.{suffix}"
     path.write_bytes(b"\x00\x00\x00\x18ftypqt  " + bytes(64))
-    assert _error(path) == (
-        "video input is not supported yet; expected a still image "
-        "(PNG, JPEG, BMP, GIF, TIFF, HDR, EXR)"
-    )
+    message = _error(path)
+    assert message.startswith("not a readable video: ")
+    assert "\n" not in message
 
 
 # --------------------------------------------------------------------------- truncated data

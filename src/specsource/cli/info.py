@@ -153,14 +153,14 @@ def image_info(
 
 def info_command(
     image: Annotated[Path, typer.Argument(help="Image or video file.")],
-    frame: Annotated[int, typer.Option(help="Frame of a video or multi-frame image (0-based).")] = 0,
+    frame: Annotated[
+        int, typer.Option(help="Frame of a video or multi-frame image (0-based).")
+    ] = 0,
     time: Annotated[
         float | None,
         typer.Option("--time", help="Instead of --frame: the frame at this time, seconds."),
     ] = None,
-    layer: Annotated[
-        str | None, typer.Option(help="OpenEXR layer or part (e.g. diffuse).")
-    ] = None,
+    layer: Annotated[str | None, typer.Option(help="OpenEXR layer or part (e.g. diffuse).")] = None,
     colourspace: Annotated[
         str | None,
         typer.Option(help="Input colour space (overrides detection), e.g. 'Adobe RGB (1998)'."),

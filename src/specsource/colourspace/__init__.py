@@ -1,1 +1,57 @@
-"""specsource.colourspace."""
+"""Colour management: detect an image's colour space and linearise it into a working space.
+
+One concern per module:
+
+- :mod:`~specsource.colourspace.detect` — which space, by which rule (``DESIGN.md`` §6);
+- :mod:`~specsource.colourspace.icc` — our ICC matrix/TRC reader and writer (v2, v4);
+- :mod:`~specsource.colourspace.lcms` — LittleCMS (Pillow) for lookup-table profiles;
+- :mod:`~specsource.colourspace.png` — PNG ``cICP``/``iCCP``/``sRGB``/``cHRM``/``gAMA``;
+- :mod:`~specsource.colourspace.cicp` — ITU-T H.273 code points (video tags, PNG cICP);
+- :mod:`~specsource.colourspace.spaces` — named spaces, working spaces, conversions;
+- :mod:`~specsource.colourspace.transfer` — transfer functions (colour-science);
+- :mod:`~specsource.colourspace.ocio` — named OCIO spaces via OpenImageIO;
+- :mod:`~specsource.colourspace.linearisation` — :func:`linearise` and :class:`LinearImage`.
+
+Names load on first use, so ``import specsource.colourspace`` stays light.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__all__ = [
+    "WORKING_SPACES",
+    "ColourSpace",
+    "Detection",
+    "LinearImage",
+    "detect_colourspace",
+    "linearise",
+    "lookup_space",
+    "space_names",
+    "working_space",
+]
+
+_LAZY = {
+    "WORKING_SPACES": "specsource.colourspace.spaces",
+    "ColourSpace": "specsource.colourspace.spaces",
+    "Detection": "specsource.colourspace.detect",
+    "LinearImage": "specsource.colourspace.linearisation",
+    "detect_colourspace": "specsource.colourspace.detect",
+    "linearise": "specsource.colourspace.linearisation",
+    "lookup_space": "specsource.colourspace.spaces",
+    "space_names": "specsource.colourspace.spaces",
+    "working_space": "specsource.colourspace.spaces",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'specsource.colourspace' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

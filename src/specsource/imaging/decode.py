@@ -41,8 +41,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from specsource.errors import ImageError, SpecsourceWarning
+from specsource.errors import ImageError, OptionError, SpecsourceWarning
 from specsource.imaging.image import Image
+from specsource.imaging.layers import select_layer
 
 if TYPE_CHECKING:
     from collections.abc import Iterator
@@ -66,10 +67,11 @@ _EXPECTED = "PNG, JPEG, BMP, GIF, TIFF, HDR, EXR"
 
 _NOT_READABLE = f"not a readable image ({_EXPECTED})"
 
-#: Suffixes of video containers; video input comes in a later release.
+#: Suffixes of video containers (decoded with PyAV, see :mod:`specsource.imaging.video`).
 _VIDEO_SUFFIXES = frozenset(
-    {".mov", ".mp4", ".m4v", ".avi", ".mkv", ".webm", ".mpg", ".mpeg", ".mxf", ".wmv", ".flv"}
-)
+    {".mov", ".mp4", ".m4v", ".avi", ".mkv", ".webm", ".mpg", ".mpeg", ".mxf", ".wmv", ".flv",
+     ".ts", ".mts", ".m2ts", ".y4m"}
+)  # fmt: skip
 
 #: OpenImageIO readers that do not read a picture from the file.
 _REFUSED_FORMATS = {
@@ -143,10 +145,12 @@ def read_image(
     path: str | os.PathLike[str],
     *,
     frame: int = 0,
+    time_s: float | None = None,
+    layer: str | None = None,
     max_pixels: int = DEFAULT_MAX_PIXELS,
     max_bytes: int = DEFAULT_MAX_BYTES,
 ) -> Image:
-    """Decode one frame of an image file at its stored depth.
+    """Decode one frame of an image (or video) file at its stored depth.
 
     Parameters
     ----------
@@ -154,8 +158,16 @@ def read_image(
         The image file (PNG 8/16-bit, JPEG, BMP, GIF, TIFF 8/16-bit/half/float,
         Radiance HDR, OpenEXR half/float; other formats OpenImageIO reads work too).
     frame
-        Which frame (sub-image) to read, 0-based: a GIF animation frame, a TIFF page
-        or an EXR part.
+        Which frame (sub-image) to read, 0-based: a GIF animation frame, a TIFF page,
+        an EXR part or a video frame.
+    time_s
+        Instead of ``frame``: the frame on screen ``time_s`` seconds after the
+        start of a video or an animated GIF.
+    layer
+        For multi-part or layered files (OpenEXR): a part name, or a channel
+        layer (``"diffuse"`` for ``diffuse.R``, ``diffuse.G``...); see
+        :func:`~specsource.imaging.layers.select_layer`.  The image then holds that
+        layer's channels named ``R``, ``G``, ``B`` (or ``Y``) and ``A``.
     max_pixels
         Pixel budget: images whose header claims more than ``max_pixels`` pixels
         (width x height) are refused before any pixel is decoded.
@@ -174,16 +186,48 @@ def read_image(
         have one channel ``"Y"``; alpha is a channel ``"A"`` and is never
         premultiplied into the colour channels on read (``metadata`` says whether
         the file stores it associated).  GIF palettes are expanded to RGBA.
+        Video files (``.mov``, ``.mp4``...) are decoded by
+        :func:`~specsource.imaging.video.read_video_frame`.  PNG colour chunks
+        are in ``metadata`` as ``png:cICP``, ``png:sRGB``, ``png:cHRM``,
+        ``png:gAMA``; stored channel names, where they differ from
+        ``channel_names``, as ``specsource:stored_channel_names``.
 
     Raises
     ------
     ImageError
-        The file is missing, a directory, unreadable, empty, not an image, a
+        The file is missing, a directory, unreadable, empty, not an image or
         video, truncated or corrupt, over the pixel or memory budget, or has no
-        frame ``frame``.  The message is one line and names the file.
+        frame ``frame`` (or none at ``time_s``).  The message is one line and
+        names the file.
+    OptionError
+        Both ``frame`` and ``time_s`` given, or ``layer`` not in the file.
     """
     p, head = _check_file(path)
     frame = _check_frame(p, frame)
+    if time_s is not None and frame != 0:
+        raise OptionError("--time", "give --frame or --time, not both")
+    if _is_video(p):
+        from specsource.imaging.video import read_video_frame
+
+        if layer is not None:
+            raise OptionError("--layer", f"{p} is a video; layers apply to OpenEXR files")
+        return read_video_frame(
+            p,
+            frame=None if time_s is not None else frame,
+            time_s=time_s,
+            max_pixels=max_pixels,
+            max_bytes=max_bytes,
+        )
+    if time_s is not None:
+        frame = _frame_at_time(p, time_s, max_pixels=max_pixels, max_bytes=max_bytes)
+    if layer is not None:
+        part = _find_part(p, str(layer), max_pixels=max_pixels, max_bytes=max_bytes)
+        if part is not None:
+            image = read_image(p, frame=part, max_pixels=max_pixels, max_bytes=max_bytes)
+            return select_layer(image, None)
+        return select_layer(
+            read_image(p, frame=frame, max_pixels=max_pixels, max_bytes=max_bytes), str(layer)
+        )
     max_pixels = _check_budget(p, "max_pixels", max_pixels)
     max_bytes = _check_budget(p, "max_bytes", max_bytes)
     _check_gif_screen(p, head, max_pixels=max_pixels, max_bytes=max_bytes)
@@ -211,9 +255,12 @@ def read_image(
         metadata = _metadata(spec)
         metadata["specsource:stored_type"] = str(stored)
         names = _channel_names(spec)
+        _add_stored_names(metadata, spec, names)
         with _LIMITS_LOCK, _oiio_limits(max_bytes):
             frames, frames_error = _count_frames(inp, start=frame + 1, spec=spec)
     _warn_frames(p, frames, frames_error)
+    if fmt == "png":
+        _add_png_colour(p, metadata)
 
     return Image(
         path=p,
@@ -263,6 +310,8 @@ def probe_image(
     p, head = _check_file(path)
     max_pixels = _check_budget(p, "max_pixels", max_pixels)
     max_bytes = _check_budget(p, "max_bytes", max_bytes)
+    if _is_video(p):
+        return _probe_video(p, max_pixels=max_pixels, max_bytes=max_bytes)
     _check_gif_screen(p, head, max_pixels=max_pixels, max_bytes=max_bytes)
     with _opened(p, max_pixels=max_pixels, max_bytes=max_bytes) as inp:
         spec = inp.spec()
@@ -271,11 +320,14 @@ def probe_image(
         metadata = _metadata(spec)
         metadata["specsource:stored_type"] = str(stored)
         names = _channel_names(spec)
+        _add_stored_names(metadata, spec, names)
         width, height, channels = int(spec.width), int(spec.height), int(spec.nchannels)
         is_float = _read_type(spec)[1] != "uint"
         with _LIMITS_LOCK, _oiio_limits(max_bytes):
             frames, frames_error = _count_frames(inp, start=1, spec=spec)
     _warn_frames(p, frames, frames_error)
+    if fmt == "png":
+        _add_png_colour(p, metadata)
     return ImageInfo(
         path=p,
         format=fmt,
@@ -288,6 +340,132 @@ def probe_image(
         frames=frames,
         metadata=metadata,
     )
+
+
+# --------------------------------------------------------------------------- video, time, parts
+
+
+def _is_video(p: str) -> bool:
+    return os.path.splitext(p)[1].lower() in _VIDEO_SUFFIXES
+
+
+def _probe_video(p: str, *, max_pixels: int, max_bytes: int) -> ImageInfo:
+    from specsource.imaging.video import probe_video
+
+    v = probe_video(p, max_pixels=max_pixels, max_bytes=max_bytes)
+    channels = 4 if v.has_alpha else 3
+    names = ("R", "G", "B", "A")[:channels]
+    metadata = dict(v.metadata)
+    metadata["video:frames"] = v.frames
+    return ImageInfo(
+        path=p,
+        format=os.path.splitext(p)[1].lower().lstrip(".") or "video",
+        width=v.width,
+        height=v.height,
+        channels=channels,
+        channel_names=names,
+        bit_depth=v.bit_depth,
+        is_float=False,
+        frames=v.frames,
+        metadata=metadata,
+    )
+
+
+def _frame_durations(p: str, *, max_pixels: int, max_bytes: int) -> list[float]:
+    """Display time of each frame of an animation, in seconds (GIF ``FramesPerSecond``)."""
+    durations: list[float] = []
+    with _opened(p, max_pixels=max_pixels, max_bytes=max_bytes) as inp:
+        with _LIMITS_LOCK, _oiio_limits(max_bytes):
+            n = 0
+            while n == 0 or _seek(inp, n):
+                fps = inp.spec().getattribute("FramesPerSecond")
+                try:
+                    num, den = (float(v) for v in fps)
+                    durations.append(den / num if num > 0 and den > 0 else 0.0)
+                except (TypeError, ValueError):
+                    durations.append(float("nan"))
+                n += 1
+            _input_error(inp)
+    return durations
+
+
+def _frame_at_time(p: str, time_s: float, *, max_pixels: int, max_bytes: int) -> int:
+    import math
+
+    try:
+        t = float(time_s)
+    except (TypeError, ValueError):
+        raise OptionError("--time", f"expected seconds (a number), got {time_s!r}") from None
+    if not math.isfinite(t) or t < 0:
+        raise OptionError("--time", f"expected a time of 0 s or more, got {time_s!r}")
+    durations = _frame_durations(p, max_pixels=max_pixels, max_bytes=max_bytes)
+    if any(math.isnan(d) for d in durations):
+        raise ImageError(
+            p, f"--time {t:g} s: the file's frames have no timing (not an animation); use --frame"
+        )
+    start = 0.0
+    for i, d in enumerate(durations):
+        if t < start + d:
+            return i
+        start += d
+    raise ImageError(p, f"time {t:g} s requested but the animation lasts {start:g} s")
+
+
+def _find_part(p: str, name: str, *, max_pixels: int, max_bytes: int) -> int | None:
+    """Index of the sub-image (EXR part) called ``name``, or None."""
+    with _opened(p, max_pixels=max_pixels, max_bytes=max_bytes) as inp:
+        with _LIMITS_LOCK, _oiio_limits(max_bytes):
+            n = 0
+            while n == 0 or _seek(inp, n):
+                spec = inp.spec()
+                part = spec.get_string_attribute("oiio:subimagename", "") or (
+                    spec.get_string_attribute("name", "")
+                )
+                if _text(part) == name:
+                    return n
+                n += 1
+                if spec.get_int_attribute("oiio:subimages", 0) in (0, 1) and n == 1:
+                    break
+            _input_error(inp)
+    return None
+
+
+def _add_stored_names(metadata: dict[str, Any], spec: Any, names: tuple[str, ...]) -> None:
+    stored = []
+    for i in range(int(spec.nchannels)):
+        try:
+            stored.append(_text(str(spec.channel_name(i))) or f"C{i}")
+        except UnicodeDecodeError:
+            stored.append(f"C{i}")
+    if tuple(stored) != names:
+        metadata["specsource:stored_channel_names"] = tuple(stored)
+
+
+def _add_png_colour(p: str, metadata: dict[str, Any]) -> None:
+    """PNG colour chunks OpenImageIO does not report (cHRM, sRGB), read from the file."""
+    from specsource.colourspace.png import read_png_colour
+
+    try:
+        chunks = read_png_colour(p)
+    except OSError:
+        return
+    if chunks is None:
+        return
+    if chunks.cicp is not None:
+        metadata["png:cICP"] = chunks.cicp
+    if chunks.srgb_intent is not None:
+        metadata["png:sRGB"] = chunks.srgb_intent
+    if chunks.chrm is not None:
+        metadata["png:cHRM"] = chunks.chrm
+    if chunks.gama is not None:
+        metadata["png:gAMA"] = chunks.gama
+    if chunks.icc is not None:
+        metadata["png:iCCP_name"] = chunks.icc[1]
+        metadata.setdefault("ICCProfile", chunks.icc[0])
+    if chunks.max_luminance_cd_m2 is not None:
+        metadata["png:cLLI_max_cd_m2"] = chunks.max_luminance_cd_m2
+    if chunks.problems:
+        metadata["png:problems"] = chunks.problems
 
 
 # --------------------------------------------------------------------------- checks

@@ -1,0 +1,28 @@
+"""Quiet import of colour-science (its "Matplotlib not available" notice is not ours)."""
+
+from __future__ import annotations
+
+import warnings
+from functools import cache
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from types import ModuleType
+
+__all__ = ["import_colour", "normalise_name"]
+
+
+@cache
+def import_colour() -> ModuleType:
+    """The ``colour`` package, imported without its optional-plotting notice."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings(
+            "ignore", message=r'.*"Matplotlib" related API features are not available'
+        )
+        import colour
+    return colour
+
+
+def normalise_name(name: str) -> str:
+    """Lower case without spaces and punctuation: ``"Adobe RGB (1998)"`` → ``"adobergb1998"``."""
+    return "".join(ch for ch in name.casefold() if ch.isalnum())

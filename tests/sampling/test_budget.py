@@ -1,0 +1,58 @@
+"""Ray budget: largest-remainder allocation in proportion to pixel power."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from specsource.errors import OptionError
+from specsource.sampling.budget import allocate_rays, largest_remainder
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.floats(0, 1e6, allow_nan=False, allow_subnormal=False), min_size=1, max_size=40),
+    st.integers(0, 10_000),
+)
+def test_largest_remainder_is_exact_and_within_one_of_the_quota(weights, total):
+    w = np.asarray(weights)
+    n = largest_remainder(w, total)
+    if w.sum() == 0:
+        assert n.sum() == 0
+        return
+    assert n.sum() == total
+    quota = w * total / w.sum()
+    assert np.all(n >= np.floor(quota) - 1e-9) and np.all(n <= np.ceil(quota) + 1e-9)
+    assert np.all(n[w == 0] == 0)
+
+
+def test_largest_remainder_known_case_and_ties():
+    # Hamilton's method on the textbook case: quotas 4.32, 3.24, 2.44 -> 4, 3, 3.
+    assert largest_remainder(np.array([432, 324, 244]), 10).tolist() == [4, 3, 3]
+    # Equal remainders: the earlier position wins, deterministically.
+    assert largest_remainder(np.ones(4), 2).tolist() == [1, 1, 0, 0]
+
+
+def test_allocate_mean_per_lit_pixel_and_minimum():
+    power = np.array([[0.0, 1.0], [3.0, 0.0]])
+    counts = allocate_rays(power, rays_per_pixel=10)
+    assert counts.tolist() == [[0, 5], [15, 0]]
+    counts = allocate_rays(power, rays=8, min_rays_per_pixel=3)
+    assert counts.sum() == 8 and counts[0, 1] >= 3 and counts[1, 0] >= 3
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({}, "--rays: give exactly one of --rays and --rays-per-pixel"),
+        ({"rays": 5, "rays_per_pixel": 2}, "--rays: give exactly one of --rays and --rays-per-pixel"),
+        ({"rays_per_pixel": -1}, "--rays-per-pixel: expected a positive number, got -1"),
+        ({"rays": 3, "min_rays_per_pixel": 2}, "--min-rays-per-pixel: 2 rays for each of 2 lit pixels needs 4 rays"),
+    ],
+)
+def test_bad_budgets(kwargs, message):
+    with pytest.raises(OptionError) as err:
+        allocate_rays(np.array([1.0, 2.0, 0.0]), **kwargs)
+    assert str(err.value).startswith(message)
