@@ -57,6 +57,8 @@ class ConvertResult:
         Sum of the written ray fluxes (W).
     seed
         The job seed (drawn and recorded when none was given).
+    frame
+        The frame converted.
     rays_per_wavelength
         Rays per wavelength, nm → count.
     seconds
@@ -71,6 +73,7 @@ class ConvertResult:
     seed: int
     rays_per_wavelength: dict[float, int] = field(default_factory=dict)
     seconds: float = 0.0
+    frame: int = 0
 
 
 _BYTES_PER_RAY = {"zemax": 32, "tracepro": 114, "npy": 40, "tm25": 32, "lighttools": 32}
@@ -82,6 +85,7 @@ def convert(
     config: ConvertConfig | None = None,
     *,
     frame: int = 0,
+    time_s: float | None = None,
     on_plan: Callable[[ConvertPlan], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
     **options: Any,
@@ -99,7 +103,9 @@ def convert(
         The job; or give options by name as keyword arguments
         (``scene_width=3000``, ``rays_per_pixel=150``...), not both.
     frame
-        Frame of a multi-frame image (animated GIF).
+        Frame of a video or multi-frame image (0-based).
+    time_s
+        Or the frame shown at this time of a video, seconds.
     on_plan
         Called once with the :class:`ConvertPlan` before any ray is drawn.
     progress
@@ -135,7 +141,8 @@ def convert(
     fmt = infer_format(output, config.format)
     if not output.parent.is_dir():
         raise OptionError("--output", f"{output}: directory {output.parent} does not exist")
-    img = image if isinstance(image, Image) else read_image(image, frame=frame)
+    img = image if isinstance(image, Image) else read_image(image, frame=frame, time_s=time_s)
+    frame = img.frame
     scene = config.scene.resolve(img.width, img.height)
     config.target.check_one_side_of(scene)
     seed = resolve_seed(config.seed)
@@ -226,4 +233,5 @@ def convert(
         seed=seed,
         rays_per_wavelength=per_wavelength,
         seconds=time.perf_counter() - start,
+        frame=frame,
     )

@@ -147,7 +147,18 @@ def convert_command(
             help="Seed (default: drawn and recorded in the sidecar).", rich_help_panel=_RAYS
         ),
     ] = None,
-    frame: Annotated[int, typer.Option(help="Frame of an animated GIF (0-based).")] = 0,
+    frame: Annotated[int, typer.Option(help="Frame of a video or animated GIF (0-based).")] = 0,
+    time_s: Annotated[
+        float | None, typer.Option("--time", metavar="SECONDS", help="Or the video frame shown at this time.")
+    ] = None,
+    frames: Annotated[
+        str | None,
+        typer.Option(
+            metavar="A:B",
+            help="Convert frames A..B-1 (Python slice syntax), one file each: OUT.sdf -> OUT_0007.sdf "
+            "(or put %04d or {frame:04d} in OUT).",
+        ),
+    ] = None,
     chunk_rays: Annotated[
         int | None,
         typer.Option(help="Rays per chunk (memory bound; output does not depend on it)."),
@@ -184,15 +195,45 @@ def convert_command(
         "chunk-rays": chunk_rays,
         "description": description,
     }
+    if frames is not None:
+        run_frames(image, output, options, frames, config_path=config, json_output=json_output, quiet=quiet)
+        return
     run_convert(
-        image,
-        output,
-        options,
-        config_path=config,
-        frame=frame,
-        json_output=json_output,
-        quiet=quiet,
+        image, output, options, config_path=config, frame=frame, time_s=time_s, json_output=json_output, quiet=quiet
     )
+
+
+def run_frames(
+    image: Path,
+    output: Path,
+    options: dict[str, object],
+    spec: str,
+    *,
+    config_path: Path | None,
+    json_output: bool,
+    quiet: bool,
+) -> list[object]:
+    """Convert a range of frames of a video or animation, one ray file per frame."""
+    from specsource.cli._common import print_json
+    from specsource.imaging.frames import count_frames, frame_output_path, parse_frame_range
+
+    total = count_frames(image)
+    indices = parse_frame_range(spec, total)
+    results = [
+        run_convert(
+            image,
+            frame_output_path(output, f, total),
+            options,
+            config_path=config_path,
+            frame=f,
+            json_output=False,
+            quiet=quiet or json_output,
+        )
+        for f in indices
+    ]
+    if json_output:
+        print_json([_report(r) for r in results])
+    return results
 
 
 def run_convert(
@@ -202,6 +243,7 @@ def run_convert(
     *,
     config_path: Path | None = None,
     frame: int = 0,
+    time_s: float | None = None,
     json_output: bool = False,
     quiet: bool = False,
 ) -> object:
@@ -225,23 +267,27 @@ def run_convert(
             )
 
     with progress_bar("writing rays", enabled=not quiet) as progress:
-        result = convert(image, output, cfg, frame=frame, on_plan=on_plan, progress=progress)
+        result = convert(image, output, cfg, frame=frame, time_s=time_s, on_plan=on_plan, progress=progress)
     if json_output:
-        print_json(
-            {
-                "path": str(result.path),
-                "sidecar": str(result.sidecar),
-                "format": result.format,
-                "n_rays": result.n_rays,
-                "total_flux": result.total_flux,
-                "seed": result.seed,
-                "rays_per_wavelength": {f"{k:g}": v for k, v in result.rays_per_wavelength.items()},
-                "seconds": result.seconds,
-            }
-        )
+        print_json(_report(result))
     elif not quiet:
         print(
             f"wrote {result.path} ({result.format}): {result.n_rays} rays, total flux {result.total_flux:.6g} W, "
             f"seed {result.seed}, {result.seconds:.2f} s"
         )
     return result
+
+
+def _report(result: object) -> dict[str, object]:
+    r = result  # a specsource.source.ConvertResult
+    return {
+        "path": str(r.path),  # type: ignore[attr-defined]
+        "sidecar": str(r.sidecar),  # type: ignore[attr-defined]
+        "format": r.format,  # type: ignore[attr-defined]
+        "frame": r.frame,  # type: ignore[attr-defined]
+        "n_rays": r.n_rays,  # type: ignore[attr-defined]
+        "total_flux": r.total_flux,  # type: ignore[attr-defined]
+        "seed": r.seed,  # type: ignore[attr-defined]
+        "rays_per_wavelength": {f"{k:g}": v for k, v in r.rays_per_wavelength.items()},  # type: ignore[attr-defined]
+        "seconds": r.seconds,  # type: ignore[attr-defined]
+    }
