@@ -38,7 +38,7 @@ def small_png(tmp_path) -> Path:
 @pytest.mark.parametrize(("suffix", "fmt"), [(".txt", "tracepro"), (".sdf", "zemax"), (".dat", "zemax"), (".npy", "npy")])
 def test_convert_writes_every_format(cli, small_png, tmp_path, suffix, fmt):
     out = tmp_path / f"rays{suffix}"
-    args = ["convert", small_png, "-o", out, "--rays-per-pixel", "5", "--seed", "3", "--json"]
+    args = ["convert", small_png, "-o", out, "--mode", "rgb3", "--rays-per-pixel", "5", "--seed", "3", "--json"]
     if suffix == ".dat":
         # Flux-only Zemax files drop the per-ray wavelength: the writer warns about it.
         with pytest.warns(SpecsourceWarning, match="wavelength"):
@@ -59,19 +59,20 @@ def test_convert_writes_every_format(cli, small_png, tmp_path, suffix, fmt):
     assert side["n_rays"] == report["n_rays"]
 
 
-def test_same_seed_gives_byte_identical_files_whatever_the_chunk_size(cli, small_png, tmp_path):
+@pytest.mark.parametrize("mode", [["--mode", "rgb3"], ["--bands", "8"], ["--continuous"]])
+def test_same_seed_gives_byte_identical_files_whatever_the_chunk_size(cli, small_png, tmp_path, mode):
     for suffix in (".sdf", ".txt", ".npy"):
         a, b, c = (tmp_path / f"{name}{suffix}" for name in "abc")
-        assert cli("convert", small_png, "-o", a, "--seed", "7", "--rays-per-pixel", "9", "-q").code == 0
-        assert cli("convert", small_png, "-o", b, "--seed", "7", "--rays-per-pixel", "9", "--chunk-rays", "101", "-q").code == 0
-        assert cli("convert", small_png, "-o", c, "--seed", "8", "--rays-per-pixel", "9", "-q").code == 0
+        assert cli("convert", small_png, "-o", a, "--seed", "7", "--rays-per-pixel", "9", "-q", *mode).code == 0
+        assert cli("convert", small_png, "-o", b, "--seed", "7", "--rays-per-pixel", "9", "--chunk-rays", "101", "-q", *mode).code == 0
+        assert cli("convert", small_png, "-o", c, "--seed", "8", "--rays-per-pixel", "9", "-q", *mode).code == 0
         assert a.read_bytes() == b.read_bytes()
         assert a.read_bytes() != c.read_bytes()
 
 
 def test_config_file_and_options_precedence(cli, small_png, tmp_path):
     cfg = tmp_path / "job.toml"
-    cfg.write_text("rays-per-pixel = 2\nseed = 5\nscene-width = 600\n")
+    cfg.write_text('mode = "rgb3"\nrays-per-pixel = 2\nseed = 5\nscene-width = 600\n')
     out = tmp_path / "a.npy"
     assert cli("convert", small_png, "-o", out, "--config", cfg, "--rays-per-pixel", "4", "-q").code == 0
     side = read_sidecar(out)
@@ -128,10 +129,13 @@ def test_bad_images_exit_1_with_one_line_and_no_output(cli, small_png, tmp_path,
         (["--target", "rectangle", "--target-width", "5"], "--target-height: required with --target rectangle (mm)"),
         (["--scene-up", "0,0,1"], "--scene-up: up vector (0.0, 0.0, 1.0) is parallel to --scene-normal"),
         (["--scene-width", "-3"], "--scene-width: expected a positive number, got -3.0"),
-        (["--wavelengths-nm", "611,549"], "--wavelengths-nm: expected three comma-separated numbers"),
+        (["--mode", "rgb3", "--wavelengths-nm", "611,549"], "--wavelengths-nm: expected three comma-separated numbers"),
         (["--format", "speos"], "--format: unknown format 'speos'"),
         (["--target-center", "0,0,-10000"], "--target-center: the target straddles or touches the scene plane"),
-        (["--mode", "spectral"], "--mode: expected one of rgb3, got 'spectral'"),
+        (["--mode", "cmyk"], "--mode: expected one of spectral, rgb3, got 'cmyk'"),
+        (["--mode", "rgb3", "--bands", "8"], "--bands: applies to --mode spectral only (this job is --mode rgb3)"),
+        (["--weights", "1,1,1"], "--weights: applies to --mode rgb3 only (this job is --mode spectral)"),
+        (["--method", "magic"], "method: unknown upsampling method 'magic'"),
     ],
 )
 def test_bad_options_exit_2_naming_the_option(cli, small_png, tmp_path, args, message):
@@ -176,7 +180,7 @@ def test_help_runs_in_a_fresh_process_quickly():
 @pytest.mark.parametrize("suffix", [".tm25ray", ".ray"])
 def test_convert_to_tm25_and_lighttools(cli, small_png, tmp_path, suffix):
     out = tmp_path / f"rays{suffix}"
-    r = cli("convert", small_png, "-o", out, "--rays-per-pixel", "3", "--seed", "1", "--json")
+    r = cli("convert", small_png, "-o", out, "--mode", "rgb3", "--rays-per-pixel", "3", "--seed", "1", "--json")
     assert r.code == 0, r.err
     rays = read_rays(out)
     assert len(rays) == json.loads(r.out)["n_rays"]

@@ -64,7 +64,7 @@ def test_interrupt_exits_130_and_leaves_nothing(cli, tmp_path, monkeypatch, exam
 
     monkeypatch.setattr(order, "shuffled", interrupted)
     out = tmp_path / "rays.sdf"
-    r = cli("convert", example_png, "-o", out, "--rays-per-pixel", "60", "--chunk-rays", "50000")
+    r = cli("convert", example_png, "-o", out, "--mode", "rgb3", "--rays-per-pixel", "60", "--chunk-rays", "50000")
     assert r.code == 130
     assert r.err.strip().splitlines()[-1] == "specsource: error: interrupted"
     assert list(tmp_path.iterdir()) == []

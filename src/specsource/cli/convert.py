@@ -14,6 +14,8 @@ Triple = Annotated[str | None, typer.Option(metavar="X,Y,Z")]
 
 _GEOMETRY = "Geometry (mm)"
 _RAYS = "Rays"
+_SPECTRUM = "Spectral mode"
+_COLOUR = "Colour management (spectral mode)"
 
 
 def convert_command(
@@ -109,12 +111,113 @@ def convert_command(
         float | None, typer.Option(help="Rectangle height, mm.", rich_help_panel=_GEOMETRY)
     ] = None,
     rays_per_pixel: Annotated[
-        int | None,
+        float | None,
         typer.Option(
-            help="M: rays per pixel and channel at code value 255 (default 10).",
+            help="Spectral: mean rays per lit pixel (default 10). rgb3: M, rays per pixel and channel at code 255.",
             rich_help_panel=_RAYS,
         ),
     ] = None,
+    rays: Annotated[
+        int | None, typer.Option(help="Spectral: total rays instead of --rays-per-pixel.", rich_help_panel=_RAYS)
+    ] = None,
+    min_rays_per_pixel: Annotated[
+        int | None, typer.Option(help="Spectral: at least this many rays for every lit pixel.", rich_help_panel=_RAYS)
+    ] = None,
+    bands: Annotated[
+        str | None,
+        typer.Option(
+            metavar="N|auto",
+            help="Spectral: N uniform bands, or auto (default: --continuous).",
+            rich_help_panel=_SPECTRUM,
+        ),
+    ] = None,
+    continuous: Annotated[
+        bool | None,
+        typer.Option(
+            "--continuous",
+            help="Spectral: each ray draws its wavelength from its pixel's spectrum (the default).",
+            rich_help_panel=_SPECTRUM,
+        ),
+    ] = None,
+    tolerance: Annotated[
+        float | None,
+        typer.Option(help="--bands auto: largest relative spectral error (default 0.05).", rich_help_panel=_SPECTRUM),
+    ] = None,
+    wavelength_range: Annotated[
+        str | None,
+        typer.Option(
+            metavar="MIN,MAX", help="Spectral: wavelengths the rays span, nm (default 380,780).", rich_help_panel=_SPECTRUM
+        ),
+    ] = None,
+    method: Annotated[
+        str | None,
+        typer.Option(
+            help="Upsampling: jakob2019 (default), mallett2019, otsu2018, smits1999.", rich_help_panel=_SPECTRUM
+        ),
+    ] = None,
+    refine: Annotated[
+        int | None, typer.Option(help="jakob2019: Gauss-Newton refinement steps (default 0).", rich_help_panel=_SPECTRUM)
+    ] = None,
+    interpretation: Annotated[
+        str | None,
+        typer.Option(
+            help="emission (default: RGB is emitted light) or reflectance (lit by --illuminant).",
+            rich_help_panel=_SPECTRUM,
+        ),
+    ] = None,
+    illuminant: Annotated[
+        str | None,
+        typer.Option(
+            help="Reflectance: the scene illuminant (D65, A, FL2, LED-B1...; default D65).", rich_help_panel=_SPECTRUM
+        ),
+    ] = None,
+    sampler: Annotated[
+        str | None, typer.Option(help="stratified (default) or random.", rich_help_panel=_SPECTRUM)
+    ] = None,
+    units: Annotated[
+        str | None,
+        typer.Option(help="radiometric (W, default) or photometric (lm; spectral mode).", rich_help_panel=_SPECTRUM),
+    ] = None,
+    colourspace: Annotated[
+        str | None,
+        typer.Option(
+            help="Input colour space, overriding detection (sRGB, Adobe RGB (1998), Display P3, an OCIO name...).",
+            rich_help_panel=_COLOUR,
+        ),
+    ] = None,
+    working_space: Annotated[
+        str | None,
+        typer.Option(
+            help="Linear working space: sRGB (default), Rec.2020, ACEScg, Display P3.", rich_help_panel=_COLOUR
+        ),
+    ] = None,
+    nan: Annotated[
+        str | None, typer.Option(help="NaN/Inf pixels: error (default) or zero.", rich_help_panel=_COLOUR)
+    ] = None,
+    gamut: Annotated[
+        str | None,
+        typer.Option(help="Negative components after conversion: clip (default), error, keep.", rich_help_panel=_COLOUR),
+    ] = None,
+    white_luminance: Annotated[
+        float | None,
+        typer.Option(
+            metavar="CD_M2", help="What RGB 1.0 means, cd/m² (default: the file's, else 100).", rich_help_panel=_COLOUR
+        ),
+    ] = None,
+    exposure: Annotated[
+        float | None, typer.Option(metavar="EV", help="Exposure adjustment, EV (default 0).", rich_help_panel=_COLOUR)
+    ] = None,
+    layer: Annotated[str | None, typer.Option(help="EXR layer to read.", rich_help_panel=_COLOUR)] = None,
+    crop: Annotated[
+        str | None,
+        typer.Option(metavar="X,Y,W,H", help="Convert only these pixels (they keep their place in the scene)."),
+    ] = None,
+    downsample: Annotated[
+        int | None, typer.Option(metavar="F", help="Spectral: average F x F pixel blocks first.")
+    ] = None,
+    dry_run: Annotated[
+        bool, typer.Option("--dry-run", help="Print the plan (rays, size, time) and write nothing.")
+    ] = False,
     wavelengths_nm: Annotated[
         str | None,
         typer.Option(
@@ -186,6 +289,27 @@ def convert_command(
         "target-width": target_width,
         "target-height": target_height,
         "rays-per-pixel": rays_per_pixel,
+        "rays": rays,
+        "min-rays-per-pixel": min_rays_per_pixel,
+        "bands": bands,
+        "continuous": continuous,
+        "tolerance": tolerance,
+        "wavelength-range": wavelength_range,
+        "method": method,
+        "refine": refine,
+        "interpretation": interpretation,
+        "illuminant": illuminant,
+        "sampler": sampler,
+        "units": units,
+        "colourspace": colourspace,
+        "working-space": working_space,
+        "nan": nan,
+        "gamut": gamut,
+        "white-luminance": white_luminance,
+        "exposure": exposure,
+        "layer": layer,
+        "crop": crop,
+        "downsample": downsample,
         "wavelengths-nm": wavelengths_nm,
         "weights": weights,
         "luminance-scale": luminance_scale,
@@ -196,10 +320,20 @@ def convert_command(
         "description": description,
     }
     if frames is not None:
-        run_frames(image, output, options, frames, config_path=config, json_output=json_output, quiet=quiet)
+        run_frames(
+            image, output, options, frames, config_path=config, json_output=json_output, quiet=quiet, dry_run=dry_run
+        )
         return
     run_convert(
-        image, output, options, config_path=config, frame=frame, time_s=time_s, json_output=json_output, quiet=quiet
+        image,
+        output,
+        options,
+        config_path=config,
+        frame=frame,
+        time_s=time_s,
+        json_output=json_output,
+        quiet=quiet,
+        dry_run=dry_run,
     )
 
 
@@ -212,6 +346,7 @@ def run_frames(
     config_path: Path | None,
     json_output: bool,
     quiet: bool,
+    dry_run: bool = False,
 ) -> list[object]:
     """Convert a range of frames of a video or animation, one ray file per frame."""
     from specsource.cli._common import print_json
@@ -228,6 +363,7 @@ def run_frames(
             frame=f,
             json_output=False,
             quiet=quiet or json_output,
+            dry_run=dry_run,
         )
         for f in indices
     ]
@@ -246,6 +382,7 @@ def run_convert(
     time_s: float | None = None,
     json_output: bool = False,
     quiet: bool = False,
+    dry_run: bool = False,
 ) -> object:
     """Merge TOML and command-line options, convert, and report (shared with ``demo``)."""
     from specsource.cli._common import print_json, progress_bar
@@ -259,20 +396,28 @@ def run_convert(
     cfg = build_config(merged)
 
     def on_plan(plan: object) -> None:
-        if not (quiet or json_output):
-            counts = ", ".join(f"{wl:g} nm: {n}" for wl, n in plan.rays_per_wavelength.items())  # type: ignore[attr-defined]
-            print(
-                f"generating {plan.n_rays} rays ({counts}); about {plan.estimated_bytes / 1e6:.1f} MB",  # type: ignore[attr-defined]
-                file=sys.stderr,
-            )
+        if quiet or json_output:
+            return
+        for note in plan.notes:  # type: ignore[attr-defined]
+            print(f"note: {note}", file=sys.stderr)
+        counts = ", ".join(f"{wl:g} nm: {n}" for wl, n in plan.rays_per_wavelength.items())  # type: ignore[attr-defined]
+        print(
+            f"{'would generate' if dry_run else 'generating'} {plan.n_rays} rays"  # type: ignore[attr-defined]
+            f"{f' ({counts})' if counts else ''}; about {plan.estimated_bytes / 1e6:.1f} MB, "  # type: ignore[attr-defined]
+            f"about {plan.estimated_seconds():.0f} s",  # type: ignore[attr-defined]
+            file=sys.stderr,
+        )
 
     with progress_bar("writing rays", enabled=not quiet) as progress:
-        result = convert(image, output, cfg, frame=frame, time_s=time_s, on_plan=on_plan, progress=progress)
+        result = convert(
+            image, output, cfg, frame=frame, time_s=time_s, dry_run=dry_run, on_plan=on_plan, progress=progress
+        )
     if json_output:
         print_json(_report(result))
-    elif not quiet:
+    elif not quiet and result.written:
+        unit = "lm" if cfg.units == "photometric" else "W"
         print(
-            f"wrote {result.path} ({result.format}): {result.n_rays} rays, total flux {result.total_flux:.6g} W, "
+            f"wrote {result.path} ({result.format}): {result.n_rays} rays, total flux {result.total_flux:.6g} {unit}, "
             f"seed {result.seed}, {result.seconds:.2f} s"
         )
     return result
@@ -282,7 +427,9 @@ def _report(result: object) -> dict[str, object]:
     r = result  # a specsource.source.ConvertResult
     return {
         "path": str(r.path),  # type: ignore[attr-defined]
-        "sidecar": str(r.sidecar),  # type: ignore[attr-defined]
+        "sidecar": None if r.sidecar is None else str(r.sidecar),  # type: ignore[attr-defined]
+        "written": r.written,  # type: ignore[attr-defined]
+        "notes": r.notes,  # type: ignore[attr-defined]
         "format": r.format,  # type: ignore[attr-defined]
         "frame": r.frame,  # type: ignore[attr-defined]
         "n_rays": r.n_rays,  # type: ignore[attr-defined]

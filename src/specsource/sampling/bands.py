@@ -53,23 +53,21 @@ class Bands:
         return float(self.edges_nm[1] - self.edges_nm[0])
 
     def integration_matrix(self, grid_nm: np.ndarray) -> np.ndarray:
-        """``(N, G)`` matrix ``B`` with ``B @ L(grid) ≈ ∫_band L dλ`` (trapezoid on the grid,
-        piecewise linear ``L``, exact band limits)."""
-        grid = np.asarray(grid_nm, np.float64)
-        fine = np.union1d(grid, self.edges_nm)
-        fine = fine[(fine >= self.edges_nm[0]) & (fine <= self.edges_nm[-1])]
-        # Linear interpolation from the grid to the fine points, then trapezoid weights.
-        idx = np.clip(np.searchsorted(grid, fine, side="right") - 1, 0, grid.size - 2)
-        t = (fine - grid[idx]) / (grid[idx + 1] - grid[idx])
-        interp = np.zeros((fine.size, grid.size))
-        interp[np.arange(fine.size), idx] = 1.0 - t
-        interp[np.arange(fine.size), idx + 1] += t
-        out = np.zeros((self.n, grid.size))
-        band = np.clip(np.searchsorted(self.edges_nm, fine, side="right") - 1, 0, self.n - 1)
-        for k in range(fine.size - 1):
-            b = band[k] if fine[k + 1] <= self.edges_nm[band[k] + 1] + 1e-12 else band[k + 1]
-            h = fine[k + 1] - fine[k]
-            out[b] += 0.5 * h * (interp[k] + interp[k + 1])
+        """``(N, G)`` matrix ``B`` with ``B @ L(grid) = ∫_band L dλ`` for the piecewise-linear
+        interpolant of ``L`` on the (increasing) grid, exactly, band edges anywhere."""
+        g = np.asarray(grid_nm, np.float64)
+        e = self.edges_nm
+        # Overlap of every grid interval i with every band b.
+        lo = np.maximum(g[:-1, None], e[None, :-1])
+        hi = np.minimum(g[1:, None], e[None, 1:])
+        width = np.clip(hi - lo, 0.0, None)
+        h = (g[1:] - g[:-1])[:, None]
+        t_lo, t_hi = (lo - g[:-1, None]) / h, (hi - g[:-1, None]) / h
+        # ∫ over [lo, hi] of L_i (1 − t) + L_{i+1} t = width · (L_i (1 − t̄) + L_{i+1} t̄).
+        t_mid = 0.5 * (t_lo + t_hi)
+        out = np.zeros((self.n, g.size))
+        out[:, :-1] += (width * (1.0 - t_mid)).T
+        out[:, 1:] += (width * t_mid).T
         return out
 
 

@@ -64,7 +64,7 @@ class BlockTask:
         return gen
 
 
-def block_tasks(rays_per_cell: np.ndarray, chunk_rays: int) -> Iterator[BlockTask]:
+def block_tasks(rays_per_cell: np.ndarray, chunk_rays: int, *, whole_pixels: bool = False) -> Iterator[BlockTask]:
     """Split an image's rays into tasks of at most ``chunk_rays`` rays, block by block.
 
     Parameters
@@ -73,10 +73,26 @@ def block_tasks(rays_per_cell: np.ndarray, chunk_rays: int) -> Iterator[BlockTas
         Rays per pixel (and per channel or band in the trailing axes).
     chunk_rays
         Most rays per task.
+    whole_pixels
+        Cut only between pixels (a sampler that stratifies over a pixel's rays
+        needs them together); a pixel with more than ``chunk_rays`` rays is then
+        a task of its own.  The cuts depend on ``chunk_rays`` but the rays drawn
+        do not (streams are advanced to each task's first ray).
     """
     ny, nx = rays_per_cell.shape[:2]
     for by in range(0, ny, BLOCK_PX):
         for bx in range(0, nx, BLOCK_PX):
-            total = int(rays_per_cell[by : by + BLOCK_PX, bx : bx + BLOCK_PX].sum())
-            for start in range(0, total, chunk_rays):
-                yield BlockTask(by // BLOCK_PX, bx // BLOCK_PX, start, min(total, start + chunk_rays))
+            block = rays_per_cell[by : by + BLOCK_PX, bx : bx + BLOCK_PX]
+            total = int(block.sum())
+            if not whole_pixels:
+                for start in range(0, total, chunk_rays):
+                    yield BlockTask(by // BLOCK_PX, bx // BLOCK_PX, start, min(total, start + chunk_rays))
+                continue
+            ends = np.cumsum(block.reshape(block.shape[0] * block.shape[1], -1).sum(axis=1))
+            start = 0
+            while start < total:
+                # The last pixel end within start + chunk_rays, or the next one if none.
+                k = int(np.searchsorted(ends, start + chunk_rays, side="right")) - 1
+                stop = int(ends[k]) if k >= 0 and ends[k] > start else int(ends[np.searchsorted(ends, start, side="right")])
+                yield BlockTask(by // BLOCK_PX, bx // BLOCK_PX, start, stop)
+                start = stop

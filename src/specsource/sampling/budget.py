@@ -39,7 +39,7 @@ def largest_remainder(weights: np.ndarray, total: int) -> np.ndarray:
     s = flat.sum()
     if total <= 0 or s <= 0:
         return np.zeros(w.shape, np.int64)
-    quota = flat * (total / s)
+    quota = (flat / s) * total
     base = np.floor(quota).astype(np.int64)
     left = int(total - base.sum())
     if left > 0:

@@ -1,0 +1,561 @@
+"""The compact per-pixel spectral representation and what every method shares.
+
+An upsampling method turns linear RGB into a :class:`SpectralCoefficients`
+object: a few numbers per pixel (3 sigmoid coefficients and a scale, 3 basis
+weights...) that :meth:`SpectralCoefficients.evaluate` turns into spectra for
+any chunk of pixels and any wavelengths, so dense spectra of a whole image
+never need to exist.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from specsource.errors import OptionError
+from specsource.spectra._colorimetry import (
+    DEFAULT_WAVELENGTHS_NM,
+    WAVELENGTH_DOMAIN_NM,
+    illuminant_spd,
+)
+
+__all__ = [
+    "MODES",
+    "BasisCoefficients",
+    "Request",
+    "SpectralCoefficients",
+    "UpsampleMethod",
+    "UpsampleReport",
+    "begin_request",
+    "check_wavelengths",
+    "prepare_rgb",
+]
+
+#: The two interpretations of RGB (``DESIGN.md`` §5).
+MODES = ("emission", "reflectance")
+
+_BLOCK_ELEMENTS = 1 << 18  # spectral samples evaluated per block
+
+
+@dataclass(frozen=True)
+class UpsampleReport:
+    """What an upsampling run could not do exactly, never hidden.
+
+    Parameters
+    ----------
+    method, colourspace, mode
+        What was run.
+    n_pixels
+        Pixels upsampled.
+    n_unreachable
+        Pixels whose spectrum misses the input colour by more than
+        ``delta_E_threshold`` (CIEDE2000), or ``None`` where not checked.
+    worst_delta_E
+        The largest such miss over all checked pixels (ΔE00), or ``None``.
+    delta_E_threshold
+        The ΔE00 above which a pixel counts as unreachable.
+    n_out_of_range
+        Pixels whose (reflectance-like) spectrum leaves [0, 1] somewhere.
+    min_value, max_value
+        Extremes of those spectra (on the method's native samples).
+    n_near_black
+        Pixels flagged as too dark for the method (otsu2018).
+    notes
+        One-line remarks (how the check was made, why it was skipped).
+    """
+
+    method: str
+    colourspace: str
+    mode: str
+    n_pixels: int
+    n_unreachable: int | None = None
+    worst_delta_E: float | None = None
+    delta_E_threshold: float = 1.0
+    n_out_of_range: int = 0
+    min_value: float | None = None
+    max_value: float | None = None
+    n_near_black: int = 0
+    notes: tuple[str, ...] = ()
+
+    def as_dict(self) -> dict[str, Any]:
+        """A JSON-ready dictionary."""
+        d = asdict(self)
+        d["notes"] = list(self.notes)
+        return d
+
+
+def check_wavelengths(wavelengths_nm: Any) -> np.ndarray:
+    """Validate wavelengths: finite, within 360–830 nm.
+
+    Parameters
+    ----------
+    wavelengths_nm : array_like or None
+        Wavelengths (nm), any shape; ``None`` gives
+        :data:`~specsource.spectra._colorimetry.DEFAULT_WAVELENGTHS_NM`.
+
+    Returns
+    -------
+    ndarray
+        float64 wavelengths.
+
+    Raises
+    ------
+    OptionError
+        If any is NaN or outside the domain.
+    """
+    if wavelengths_nm is None:
+        return np.array(DEFAULT_WAVELENGTHS_NM)
+    wl = np.asarray(wavelengths_nm, float)
+    lo, hi = WAVELENGTH_DOMAIN_NM
+    if wl.size and not (np.all(np.isfinite(wl)) and wl.min() >= lo and wl.max() <= hi):
+        raise OptionError(
+            "wavelengths_nm",
+            f"values from {np.nanmin(wl):g} to {np.nanmax(wl):g} nm; expected finite "
+            f"wavelengths within {lo:g}–{hi:g} nm",
+        )
+    return wl
+
+
+def prepare_rgb(
+    rgb: Any, mode: str, dtype: Any = None
+) -> tuple[np.ndarray, tuple[int, ...], np.dtype]:
+    """Validate linear RGB and flatten it.
+
+    Parameters
+    ----------
+    rgb : (..., 3) array_like
+        Linear RGB of the working space; ≥ 0, and ≤ 1 in reflectance mode.
+    mode
+        ``"emission"`` or ``"reflectance"``.
+    dtype
+        Output precision (``float32``/``float64``); default float32 for float32
+        (or float16) input, float64 otherwise.
+
+    Returns
+    -------
+    flat : (n, 3) float64 ndarray
+        The pixels, C order.
+    pixel_shape
+        ``rgb.shape[:-1]``.
+    dtype
+        The resolved output dtype.
+
+    Raises
+    ------
+    OptionError
+        For a bad mode or shape, NaN/Inf, negative values, or values above 1 in
+        reflectance mode; the message says how many and what is expected.
+    """
+    if mode not in MODES:
+        raise OptionError("mode", f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
+    a = np.asarray(rgb)
+    if a.ndim == 0 or a.shape[-1] != 3:
+        raise OptionError("rgb", f"shape {a.shape}; expected (..., 3) linear RGB")
+    if dtype is None:
+        dtype = np.float32 if a.dtype in (np.float32, np.float16) else np.float64
+    dtype = np.dtype(dtype)
+    if dtype not in (np.float32, np.float64):
+        raise OptionError("dtype", f"{dtype}; expected float32 or float64")
+    flat = np.asarray(a.reshape(-1, 3), float)
+    bad = ~np.isfinite(flat)
+    if bad.any():
+        raise OptionError(
+            "rgb",
+            f"{int(bad.any(-1).sum())} pixels have NaN or infinite components; expected "
+            "finite values (decide a NaN policy before upsampling)",
+        )
+    neg = flat < 0
+    if neg.any():
+        raise OptionError(
+            "rgb",
+            f"{int(neg.any(-1).sum())} pixels have negative components (min "
+            f"{flat.min():.3g}); expected ≥ 0 (apply a gamut policy first)",
+        )
+    if mode == "reflectance" and flat.size and flat.max() > 1.0:
+        n = int((flat > 1.0).any(-1).sum())
+        raise OptionError(
+            "rgb",
+            f"{n} pixels have components above 1 (max {flat.max():.6g}) in reflectance "
+            "mode; expected [0, 1] (use mode='emission' for HDR values)",
+        )
+    return flat, a.shape[:-1], dtype
+
+
+def _flat_index(index: Any, n: int) -> np.ndarray:
+    if isinstance(index, slice):
+        return np.arange(n)[index]
+    idx = np.asarray(index)
+    if idx.dtype.kind not in "iu":
+        raise OptionError("index", f"dtype {idx.dtype}; expected integer flat pixel indices")
+    if idx.size and (idx.min() < -n or idx.max() >= n):
+        raise OptionError("index", f"indices outside 0..{n - 1}")
+    return idx
+
+
+@dataclass(frozen=True, eq=False)
+class SpectralCoefficients(ABC):
+    """Per-pixel spectral model of an image, evaluated on demand.
+
+    The spectrum of pixel ``p`` at wavelength λ is
+    ``radiance_scale · base_p(λ) · E(λ)``, where ``base_p`` is the method's
+    reflectance-like spectrum (for emission already multiplied by the
+    pixel's scale ``s = 2·max(rgb)`` where the method uses one), ``E`` the
+    normalised illuminant (``Y = 1``; the working space's white for emission,
+    the scene illuminant for reflectance under an illuminant, 1 for plain
+    reflectance).
+
+    Parameters
+    ----------
+    method
+        Registry name of the method.
+    colourspace
+        Canonical working colour space.
+    mode
+        ``"emission"`` or ``"reflectance"``.
+    pixel_shape
+        Shape of the RGB input without its last axis.
+    dtype
+        float32 or float64: precision of :meth:`evaluate`.
+    illuminant
+        Name of ``E`` or ``None``.
+    radiance_scale
+        Overall factor: 1 (relative units, white has ``Y = 1``) or
+        ``Y_w / 683`` for W·m⁻²·sr⁻¹·nm⁻¹.
+    report
+        What could not be done exactly.
+    """
+
+    method: str
+    colourspace: str
+    mode: str
+    pixel_shape: tuple[int, ...]
+    dtype: np.dtype
+    illuminant: str | None
+    radiance_scale: float
+    report: UpsampleReport = field(repr=False)
+
+    def __len__(self) -> int:
+        return int(np.prod(self.pixel_shape, dtype=np.int64))
+
+    @property
+    @abstractmethod
+    def nbytes(self) -> int:
+        """Memory held per image (bytes)."""
+
+    @abstractmethod
+    def _prepare(self, wavelengths_nm: np.ndarray, factor: np.ndarray | None) -> Any:
+        """Per-call data for :meth:`_fill` (wavelength-dependent terms)."""
+
+    @abstractmethod
+    def _fill(self, ctx: Any, rows: slice | np.ndarray, out: np.ndarray) -> None:
+        """Write the spectra (times the factor) of pixels ``rows`` into ``out``."""
+
+    @abstractmethod
+    def _base_pairs(self, wavelengths_nm: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """Base spectrum of pixel idx[i] at wavelength[i], (n,)."""
+
+    def _factor(self, wavelengths_nm: np.ndarray) -> np.ndarray | None:
+        if self.illuminant is None:
+            return (
+                None
+                if self.radiance_scale == 1.0
+                else np.full(wavelengths_nm.shape, self.radiance_scale)
+            )
+        return illuminant_spd(self.illuminant, wavelengths_nm) * self.radiance_scale
+
+    def evaluate(self, wavelengths_nm: Any = None, index: Any = None) -> np.ndarray:
+        """Spectra of all pixels or of a chunk, on a wavelength grid.
+
+        Parameters
+        ----------
+        wavelengths_nm : (m,) array_like, optional
+            Wavelengths in nm within 360–830; default 380–780 nm every 5 nm.
+        index : int array_like or slice, optional
+            Flat (C-order) pixel indices; default all pixels.
+
+        Returns
+        -------
+        ndarray
+            ``(*pixel_shape, m)`` for all pixels, ``(*index.shape, m)`` for a
+            chunk.  Relative units (white: ``Y = Σ L ȳ · 1 nm = 1``), or
+            W·m⁻²·sr⁻¹·nm⁻¹ when a white luminance was given; dimensionless
+            reflectance in plain reflectance mode.
+        """
+        wl = check_wavelengths(wavelengths_nm).reshape(-1)
+        n = len(self)
+        if index is None:
+            sel: slice | np.ndarray = slice(0, n)
+            count, out_shape = n, self.pixel_shape
+        elif isinstance(index, slice):
+            start, stop, step = index.indices(n)
+            sel = slice(start, stop, step) if step != 1 else slice(start, stop)
+            count = len(range(start, stop, step))
+            out_shape = (count,)
+        else:
+            idx = _flat_index(index, n)
+            out_shape = idx.shape
+            sel = idx.reshape(-1)
+            count = sel.size
+        f = self._factor(wl)
+        ctx = self._prepare(wl, None if f is None else f.astype(self.dtype))
+        out = np.empty((count, len(wl)), self.dtype)
+        # blocks small enough for the cache: every pass of the evaluation stays in it
+        block = max(256, _BLOCK_ELEMENTS // max(1, len(wl)))
+        for a in range(0, count, block):
+            b = min(count, a + block)
+            if isinstance(sel, slice):
+                step = sel.step or 1
+                rows: slice | np.ndarray = slice(sel.start + a * step, sel.start + b * step, step)
+            else:
+                rows = sel[a:b]
+            self._fill(ctx, rows, out[a:b])
+        return out.reshape(*out_shape, len(wl))
+
+    def evaluate_at(self, wavelengths_nm: Any, index: Any) -> np.ndarray:
+        """One value per (pixel, wavelength) pair, e.g. per ray.
+
+        Parameters
+        ----------
+        wavelengths_nm : (n,) array_like
+            Wavelength of each ray (nm, 360–830).
+        index : (n,) int array_like
+            Flat pixel index of each ray.
+
+        Returns
+        -------
+        (n,) ndarray
+            Spectral value of ray i's pixel at ray i's wavelength (units as in
+            :meth:`evaluate`).
+        """
+        wl = check_wavelengths(wavelengths_nm)
+        idx = _flat_index(index, len(self))
+        wl, idx = np.broadcast_arrays(wl, idx)
+        shape = wl.shape
+        wl, idx = wl.reshape(-1), idx.reshape(-1)
+        out = self._base_pairs(wl, idx)
+        f = self._factor(wl)
+        if f is not None:
+            out *= f.astype(self.dtype)
+        return out.reshape(shape)
+
+
+@dataclass(frozen=True, eq=False)
+class BasisCoefficients(SpectralCoefficients):
+    """Spectra as per-pixel weights of tabulated basis spectra.
+
+    ``base_p(λ) = Σₖ weights[p, k] · basis[cluster[p], k](λ)``, the basis
+    linearly interpolated between its samples and held constant beyond them
+    (colour-science's extrapolation).
+
+    Parameters
+    ----------
+    weights : (n, K) ndarray
+        Per-pixel weights.
+    basis : (C, K, q) ndarray
+        ``C`` sets of ``K`` basis spectra sampled at ``basis_wavelengths_nm``.
+    basis_wavelengths_nm : (q,) ndarray
+        Increasing sample wavelengths of the basis (nm).
+    cluster : (n,) int ndarray or None
+        Which basis set each pixel uses (``None``: set 0 for all).
+    """
+
+    weights: np.ndarray = field(repr=False, kw_only=True)
+    basis: np.ndarray = field(repr=False, kw_only=True)
+    basis_wavelengths_nm: np.ndarray = field(repr=False, kw_only=True)
+    cluster: np.ndarray | None = field(default=None, repr=False, kw_only=True)
+
+    @property
+    def nbytes(self) -> int:
+        """Memory held (bytes)."""
+        n = self.weights.nbytes + self.basis.nbytes
+        return n + (0 if self.cluster is None else self.cluster.nbytes)
+
+    def _basis_at(self, wl: np.ndarray) -> np.ndarray:
+        from specsource.spectra._colorimetry import interpolation_matrix
+
+        P = interpolation_matrix(self.basis_wavelengths_nm, wl)  # (m, q)
+        return np.einsum("ckq,mq->ckm", self.basis, P)
+
+    def _prepare(self, wavelengths_nm: np.ndarray, factor: np.ndarray | None) -> Any:
+        B = self._basis_at(wavelengths_nm)
+        if factor is not None:
+            B = B * factor
+        return np.ascontiguousarray(B, self.dtype)
+
+    def _fill(self, ctx: Any, rows: slice | np.ndarray, out: np.ndarray) -> None:
+        w = self.weights[rows]
+        if w.dtype != self.dtype:
+            w = w.astype(self.dtype)
+        if self.cluster is None or ctx.shape[0] == 1:
+            np.matmul(w, ctx[0], out=out)
+            return
+        cl = self.cluster[rows]
+        for c in np.unique(cl):
+            sel = cl == c
+            out[sel] = w[sel] @ ctx[c]
+
+    def _base_pairs(self, wavelengths_nm: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        src = self.basis_wavelengths_nm
+        wl = np.asarray(wavelengths_nm, float)
+        j = np.clip(np.searchsorted(src, wl, side="right") - 1, 0, len(src) - 2)
+        t = np.clip((wl - src[j]) / (src[j + 1] - src[j]), 0.0, 1.0)[:, None]
+        cl = np.zeros(len(idx), int) if self.cluster is None else self.cluster[idx]
+        B = self.basis.transpose(0, 2, 1)  # (C, q, K)
+        vals = (1.0 - t) * B[cl, j] + t * B[cl, j + 1]  # (n, K)
+        return np.einsum("nk,nk->n", self.weights[idx], vals).astype(self.dtype)
+
+
+@dataclass(frozen=True, eq=False)
+class Request:
+    """The validated common arguments of one upsampling call.
+
+    Parameters
+    ----------
+    method
+        Registry name.
+    rgb : (n, 3) float64 ndarray
+        Flattened pixels.
+    pixel_shape
+        Shape of the input without its last axis.
+    dtype
+        Output precision.
+    colorimetry
+        Of the working colour space.
+    mode
+        ``"emission"`` or ``"reflectance"``.
+    illuminant
+        Illuminant multiplied into the spectra (the space's white for
+        emission, the scene illuminant or ``None`` for reflectance).
+    radiance_scale
+        1, or ``Y_w / 683`` when a white luminance was given.
+    """
+
+    method: str
+    rgb: np.ndarray
+    pixel_shape: tuple[int, ...]
+    dtype: np.dtype
+    colorimetry: Any
+    mode: str
+    illuminant: str | None
+    radiance_scale: float
+
+
+def begin_request(
+    method: str,
+    rgb: Any,
+    colourspace: str,
+    mode: str,
+    illuminant: str | None,
+    white_luminance_cd_m2: float | None,
+    dtype: Any,
+    colourspaces: tuple[str, ...] | None = None,
+) -> Request:
+    """Validate the arguments every method takes (see :func:`prepare_rgb`).
+
+    Parameters
+    ----------
+    method
+        Registry name (for messages).
+    rgb, mode, dtype
+        As :func:`prepare_rgb`.
+    colourspace
+        Working colour space name.
+    illuminant
+        Reflectance mode only: scene illuminant name, or ``None``.
+    white_luminance_cd_m2
+        Positive luminance of the white (cd/m²), or ``None`` for relative units.
+    colourspaces
+        The canonical spaces the method supports (``None``: all).
+
+    Returns
+    -------
+    Request
+
+    Raises
+    ------
+    OptionError
+        For any invalid argument.
+    """
+    from specsource.spectra._colorimetry import K_M_LM_PER_W, colorimetry, resolve_colourspace
+
+    flat, shape, dt = prepare_rgb(rgb, mode, dtype)
+    cs = resolve_colourspace(colourspace)
+    if colourspaces is not None and cs not in colourspaces:
+        raise OptionError(
+            "colourspace",
+            f"{method} is defined for {', '.join(colourspaces)} only, not {cs}",
+        )
+    cm = colorimetry(cs)
+    if mode == "emission":
+        if illuminant is not None:
+            raise OptionError(
+                "illuminant",
+                f"{illuminant!r} in emission mode; emission uses the working space's white "
+                f"({cm.illuminant_name}); a scene illuminant needs mode='reflectance'",
+            )
+        ill: str | None = cm.illuminant_name
+    else:
+        ill = illuminant
+        if ill is not None:
+            if not isinstance(ill, str):
+                raise OptionError("illuminant", f"{ill!r}; expected an illuminant name")
+            illuminant_spd(ill, np.array([560.0]))  # validates the name
+    scale = 1.0
+    if white_luminance_cd_m2 is not None:
+        y = white_luminance_cd_m2
+        if (
+            isinstance(y, bool)
+            or not isinstance(y, (int, float, np.floating, np.integer))
+            or not (np.isfinite(y) and y > 0)
+        ):
+            raise OptionError(
+                "white_luminance_cd_m2", f"{y!r}; expected a positive luminance in cd/m²"
+            )
+        if ill is None:
+            raise OptionError(
+                "white_luminance_cd_m2",
+                "plain reflectance is dimensionless; give an illuminant or use emission mode",
+            )
+        scale = float(y) / K_M_LM_PER_W
+    return Request(
+        method=method,
+        rgb=flat,
+        pixel_shape=tuple(shape),
+        dtype=dt,
+        colorimetry=cm,
+        mode=mode,
+        illuminant=ill,
+        radiance_scale=scale,
+    )
+
+
+@dataclass(frozen=True)
+class UpsampleMethod:
+    """A registry entry of :data:`specsource.spectra.UPSAMPLE_METHODS`.
+
+    Parameters
+    ----------
+    name
+        Registry name (author and year).
+    function
+        ``function(rgb, *, colourspace, mode, illuminant,
+        white_luminance_cd_m2, dtype, **options) -> SpectralCoefficients``.
+    options
+        The method-specific keyword options it accepts.
+    modes
+        The modes it supports.
+    colourspaces
+        The working spaces it supports.
+    summary
+        One line for ``--help`` and docs.
+    """
+
+    name: str
+    function: Any
+    options: tuple[str, ...]
+    modes: tuple[str, ...]
+    colourspaces: tuple[str, ...]
+    summary: str

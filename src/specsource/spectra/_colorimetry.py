@@ -1,0 +1,426 @@
+"""Reference colorimetry shared by every upsampling method.
+
+One convention for the whole package, so that round trips are exact where a
+method is exact:
+
+- CIE 1931 2° colour matching functions at 1 nm (colour-science's table),
+  on the reference grid 360–780 nm (:data:`REFERENCE_WAVELENGTHS_NM`).  colour's
+  tabulated CIE D65 stops at 780 nm, so colorimetry stops there too.
+- Each working colour space is its primaries (from colour-science) plus the
+  spectral power distribution of its white illuminant (CIE D65 for sRGB,
+  Rec.2020 and Display P3; the CIE D-series spectrum at the ACES white point for
+  ACEScg, as pbrt-v4 does).  The white point used in the RGB ↔ XYZ matrix is the
+  *integrated* illuminant, so a flat unit reflectance maps to RGB (1, 1, 1)
+  exactly (pbrt-v4 convention); it differs from the rounded published xy by
+  about 1e-5.
+- Illuminants are normalised so that ``∫ E(λ) ȳ(λ) dλ = 1`` on the 1 nm grid:
+  the white reflector and an emitter of RGB (1, 1, 1) both have ``Y = 1``.
+  Multiply by ``Y_w / 683`` for radiance in W·m⁻²·sr⁻¹·nm⁻¹ (see
+  :data:`K_M_LM_PER_W`).
+
+For emission, illuminants are also needed outside the colorimetric range (rays
+may be traced from 360 to 830 nm): they are tabulated at 1 nm over
+:data:`WAVELENGTH_DOMAIN_NM`; a CIE D illuminant continues beyond its table with
+the D-series formula at its chromaticity (scaled to meet the table), any other
+illuminant is extended with a constant, as colour-science extrapolates.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from functools import cache
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from specsource.errors import OptionError
+
+if TYPE_CHECKING:
+    from types import ModuleType
+
+__all__ = [
+    "DEFAULT_WAVELENGTHS_NM",
+    "K_M_LM_PER_W",
+    "REFERENCE_WAVELENGTHS_NM",
+    "SPECTRAL_COLOURSPACES",
+    "WAVELENGTH_DOMAIN_NM",
+    "Colorimetry",
+    "colorimetry",
+    "delta_E_2000",
+    "illuminant_spd",
+    "import_colour",
+    "interpolation_matrix",
+    "quiet_colour",
+    "resolve_colourspace",
+    "xyz_to_lab",
+]
+
+#: Wavelengths (nm) of the colorimetric forward model and of every round trip.
+REFERENCE_WAVELENGTHS_NM: np.ndarray = np.arange(360.0, 781.0, 1.0)
+REFERENCE_WAVELENGTHS_NM.flags.writeable = False
+
+#: Wavelengths (nm) at which spectra may be evaluated.
+WAVELENGTH_DOMAIN_NM: tuple[float, float] = (360.0, 830.0)
+
+#: Default output sampling: 380–780 nm every 5 nm (81 samples).
+DEFAULT_WAVELENGTHS_NM: np.ndarray = np.arange(380.0, 781.0, 5.0)
+DEFAULT_WAVELENGTHS_NM.flags.writeable = False
+
+#: Maximum luminous efficacy (lm/W) used to turn ``Y`` into radiance.
+K_M_LM_PER_W: float = 683.0
+
+_OBSERVER = "CIE 1931 2 Degree Standard Observer"
+_D_SERIES = {"D50", "D55", "D60", "D65", "D75"}
+
+#: The working spaces spectra can be upsampled from: canonical name →
+#: (colour-science colour space name, white illuminant).
+SPECTRAL_COLOURSPACES: dict[str, tuple[str, str]] = {
+    "sRGB": ("sRGB", "D65"),
+    "Rec.2020": ("ITU-R BT.2020", "D65"),
+    "ACEScg": ("ACEScg", "ACES"),
+    "Display P3": ("Display P3", "D65"),
+}
+
+_ALIASES = {
+    "srgb": "sRGB",
+    "rec709": "sRGB",
+    "bt709": "sRGB",
+    "linearsrgb": "sRGB",
+    "linrec709": "sRGB",
+    "rec2020": "Rec.2020",
+    "bt2020": "Rec.2020",
+    "iturbt2020": "Rec.2020",
+    "linearrec2020": "Rec.2020",
+    "linrec2020": "Rec.2020",
+    "acescg": "ACEScg",
+    "ap1": "ACEScg",
+    "displayp3": "Display P3",
+    "p3": "Display P3",
+    "p3d65": "Display P3",
+    "linearp3d65": "Display P3",
+}
+
+
+def import_colour() -> ModuleType:
+    """Import colour-science, silencing only its "Matplotlib not available" notice.
+
+    Returns
+    -------
+    module
+        The ``colour`` package.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings(
+            "ignore", message=r'.*"Matplotlib" related API features are not available'
+        )
+        import colour
+    return colour
+
+
+#: colour-science runtime notices that are expected where we call it (spectral
+#: shapes being trimmed or interpolated for its ASTM E308 integration).
+BENIGN_COLOUR_WARNINGS = (
+    r".*shape could not be honoured",
+    r"Interpolating .* to 1nm interval",
+    r"Aligning .* shape to .* shape",
+)
+
+
+@contextmanager
+def quiet_colour() -> Iterator[None]:
+    """Ignore colour-science's *benign* runtime notices (and only those) in a block."""
+    colour = import_colour()
+    with warnings.catch_warnings():
+        for message in BENIGN_COLOUR_WARNINGS:
+            warnings.filterwarnings(
+                "ignore", message=message, category=colour.utilities.ColourRuntimeWarning
+            )
+        yield
+
+
+def resolve_colourspace(name: str) -> str:
+    """Return the canonical name of a working colour space.
+
+    Parameters
+    ----------
+    name
+        ``"sRGB"`` (also ``"Rec.709"``), ``"Rec.2020"``, ``"ACEScg"`` or
+        ``"Display P3"`` (also ``"P3"``, ``"P3-D65"``); case, dots, dashes and
+        spaces are ignored.
+
+    Returns
+    -------
+    str
+        A key of :data:`SPECTRAL_COLOURSPACES`.
+
+    Raises
+    ------
+    OptionError
+        For any other name; the message lists the valid ones.
+    """
+    if isinstance(name, str):
+        key = re.sub(r"[^a-z0-9]", "", name.lower())
+        if key in _ALIASES:
+            return _ALIASES[key]
+    raise OptionError(
+        "colourspace",
+        f"unknown working colour space {name!r}; expected one of "
+        f"{', '.join(SPECTRAL_COLOURSPACES)}",
+    )
+
+
+def interpolation_matrix(src_nm: np.ndarray, dst_nm: np.ndarray) -> np.ndarray:
+    """Linear interpolation with constant extrapolation, as a matrix.
+
+    Parameters
+    ----------
+    src_nm : (n,) array_like
+        Increasing sample wavelengths (nm).
+    dst_nm : (m,) array_like
+        Wavelengths to interpolate to (nm).
+
+    Returns
+    -------
+    (m, n) ndarray
+        ``P`` with ``values_dst = P @ values_src`` (what :func:`numpy.interp` does).
+    """
+    src = np.asarray(src_nm, float)
+    dst = np.asarray(dst_nm, float)
+    j = np.clip(np.searchsorted(src, dst, side="right") - 1, 0, len(src) - 2)
+    t = np.clip((dst - src[j]) / (src[j + 1] - src[j]), 0.0, 1.0)
+    P = np.zeros((len(dst), len(src)))
+    rows = np.arange(len(dst))
+    P[rows, j] = 1.0 - t
+    P[rows, j + 1] += t
+    return P
+
+
+@cache
+def _cmfs_1nm() -> np.ndarray:
+    colour = import_colour()
+    cmfs = colour.MSDS_CMFS[_OBSERVER]
+    shape = colour.SpectralShape(*WAVELENGTH_DOMAIN_NM, 1)
+    values = cmfs.copy().align(shape).values
+    values.flags.writeable = False
+    return values
+
+
+@cache
+def _illuminant_1nm_raw(name: str) -> np.ndarray:
+    """Illuminant ``name`` at 1 nm over 360–830 nm, unnormalised."""
+    colour = import_colour()
+    lo, hi = WAVELENGTH_DOMAIN_NM
+    wl = np.arange(lo, hi + 1.0, 1.0)
+    if name == "ACES":
+        xy = colour.RGB_COLOURSPACES["ACEScg"].whitepoint
+        sd = colour.sd_CIE_illuminant_D_series(xy)
+        values = sd.copy().align(colour.SpectralShape(lo, hi, 1)).values
+    else:
+        if name not in colour.SDS_ILLUMINANTS:
+            raise OptionError(
+                "illuminant",
+                f"unknown illuminant {name!r}; expected a name of colour.SDS_ILLUMINANTS "
+                "(D65, D50, A, E, FL2, LED-B1...)",
+            )
+        sd = colour.SDS_ILLUMINANTS[name].copy()
+        s_lo, s_hi = float(sd.shape.start), float(sd.shape.end)
+        inner = colour.SpectralShape(max(lo, s_lo), min(hi, s_hi), 1)
+        inner_values = sd.copy().align(inner).values
+        inner_wl = inner.wavelengths
+        values = np.interp(wl, inner_wl, inner_values)  # constant beyond the table
+        if name in _D_SERIES and s_hi < hi:
+            xy = colour.CCS_ILLUMINANTS[_OBSERVER][name]
+            d = colour.sd_CIE_illuminant_D_series(xy)
+            d_values = d.copy().align(colour.SpectralShape(lo, hi, 1)).values
+            k = inner_values[-1] / d_values[int(s_hi - lo)]
+            beyond = wl > s_hi
+            values[beyond] = k * d_values[beyond]
+    values = np.asarray(values, float)
+    values.flags.writeable = False
+    return values
+
+
+def _normalisation(raw_1nm: np.ndarray) -> float:
+    n = len(REFERENCE_WAVELENGTHS_NM)
+    return 1.0 / float(np.sum(raw_1nm[:n] * _cmfs_1nm()[:n, 1]))
+
+
+def illuminant_spd(name: str, wavelengths_nm: np.ndarray | None = None) -> np.ndarray:
+    """Relative spectral power of an illuminant, normalised to ``Y = 1``.
+
+    Parameters
+    ----------
+    name
+        ``"ACES"`` (CIE D-series at the ACES white point) or any name of
+        ``colour.SDS_ILLUMINANTS`` (``"D65"``, ``"A"``, ``"FL2"``, ``"LED-B1"``...).
+    wavelengths_nm : (m,) array_like, optional
+        Where to evaluate it, in nm within 360–830 (linear interpolation of the
+        1 nm table).  Default: :data:`REFERENCE_WAVELENGTHS_NM`.
+
+    Returns
+    -------
+    (m,) ndarray
+        Values in nm⁻¹ such that ``Σ E(λ) ȳ(λ) · 1 nm = 1`` over 360–780 nm.
+    """
+    raw = _illuminant_1nm_raw(name)
+    scale = _normalisation(raw)
+    lo, hi = WAVELENGTH_DOMAIN_NM
+    if wavelengths_nm is None:
+        return raw[: len(REFERENCE_WAVELENGTHS_NM)] * scale
+    wl = np.asarray(wavelengths_nm, float)
+    return np.interp(wl, np.arange(lo, hi + 1.0, 1.0), raw) * scale
+
+
+@dataclass(frozen=True, eq=False)
+class Colorimetry:
+    """Everything a method needs to map spectra to a working colour space.
+
+    Parameters
+    ----------
+    name
+        Canonical colour space name (a key of :data:`SPECTRAL_COLOURSPACES`).
+    illuminant_name
+        Its white illuminant.
+    primaries : (3, 2) ndarray
+        CIE 1931 xy of the red, green and blue primaries.
+    wavelengths_nm : (N,) ndarray
+        The reference grid, :data:`REFERENCE_WAVELENGTHS_NM`.
+    cmfs : (N, 3) ndarray
+        x̄, ȳ, z̄ on that grid.
+    illuminant : (N,) ndarray
+        The white illuminant on that grid, normalised to ``Y = 1`` (nm⁻¹).
+    weights : (N, 3) ndarray
+        ``illuminant · cmfs``: a reflectance ``R`` sampled on the grid has
+        ``XYZ = R @ weights`` (white reflector: ``Y = 1``).
+    white_XYZ : (3,) ndarray
+        ``weights.sum(0)``, the reference white (``Y = 1``).
+    rgb_to_xyz, xyz_to_rgb : (3, 3) ndarray
+        ``XYZ = rgb_to_xyz @ rgb`` for linear RGB of the space.
+    """
+
+    name: str
+    illuminant_name: str
+    primaries: np.ndarray
+    wavelengths_nm: np.ndarray
+    cmfs: np.ndarray
+    illuminant: np.ndarray
+    weights: np.ndarray
+    white_XYZ: np.ndarray
+    rgb_to_xyz: np.ndarray
+    xyz_to_rgb: np.ndarray
+
+    @property
+    def white_xy(self) -> np.ndarray:
+        """CIE 1931 xy of the integrated white."""
+        return self.white_XYZ[:2] / np.sum(self.white_XYZ)
+
+    def fingerprint(self) -> dict[str, Any]:
+        """The inputs that determine anything built from this colorimetry."""
+        return {
+            "colourspace": self.name,
+            "illuminant": self.illuminant_name,
+            "primaries": self.primaries,
+            "wavelengths_nm": self.wavelengths_nm,
+            "cmfs": self.cmfs,
+            "illuminant_values": self.illuminant,
+        }
+
+
+@cache
+def colorimetry(colourspace: str = "sRGB") -> Colorimetry:
+    """Return the reference colorimetry of a working colour space (cached).
+
+    Parameters
+    ----------
+    colourspace
+        Any name :func:`resolve_colourspace` accepts.
+
+    Returns
+    -------
+    Colorimetry
+    """
+    name = resolve_colourspace(colourspace)
+    colour = import_colour()
+    cs_name, ill_name = SPECTRAL_COLOURSPACES[name]
+    primaries = np.array(colour.RGB_COLOURSPACES[cs_name].primaries, float)
+    n = len(REFERENCE_WAVELENGTHS_NM)
+    cmfs = np.array(_cmfs_1nm()[:n])
+    ill = illuminant_spd(ill_name)
+    weights = ill[:, None] * cmfs
+    white = weights.sum(0)
+    white_xy = white[:2] / white.sum()
+    m = np.asarray(colour.normalised_primary_matrix(primaries, white_xy), float)
+    arrays = [primaries, cmfs, ill, weights, white, m]
+    m_inv = np.linalg.inv(m)
+    for a in [*arrays, m_inv]:
+        a.flags.writeable = False
+    return Colorimetry(
+        name=name,
+        illuminant_name=ill_name,
+        primaries=primaries,
+        wavelengths_nm=REFERENCE_WAVELENGTHS_NM,
+        cmfs=cmfs,
+        illuminant=ill,
+        weights=weights,
+        white_XYZ=white,
+        rgb_to_xyz=m,
+        xyz_to_rgb=m_inv,
+    )
+
+
+def _f_lab(t: np.ndarray) -> np.ndarray:
+    d3 = (6.0 / 29.0) ** 3
+    return np.where(t > d3, np.cbrt(np.maximum(t, 0.0)), t * (841.0 / 108.0) + 4.0 / 29.0)
+
+
+def xyz_to_lab(XYZ: np.ndarray, white_XYZ: np.ndarray) -> np.ndarray:
+    """CIE 1976 L*a*b* (L* in 0–100) of XYZ relative to ``white_XYZ``.
+
+    Parameters
+    ----------
+    XYZ : (..., 3) array_like
+        Tristimulus values on the scale of ``white_XYZ``.
+    white_XYZ : (3,) array_like
+        Reference white.
+
+    Returns
+    -------
+    (..., 3) ndarray
+    """
+    f = _f_lab(np.asarray(XYZ, float) / np.asarray(white_XYZ, float))
+    return np.stack(
+        [
+            116.0 * f[..., 1] - 16.0,
+            500.0 * (f[..., 0] - f[..., 1]),
+            200.0 * (f[..., 1] - f[..., 2]),
+        ],
+        -1,
+    )
+
+
+def delta_E_2000(XYZ_a: np.ndarray, XYZ_b: np.ndarray, white_XYZ: np.ndarray) -> np.ndarray:
+    """CIEDE2000 colour difference (colour-science's implementation).
+
+    Parameters
+    ----------
+    XYZ_a, XYZ_b : (..., 3) array_like
+        Tristimulus values on the scale of ``white_XYZ``.
+    white_XYZ : (3,) array_like
+        Reference white of the CIELAB conversion.
+
+    Returns
+    -------
+    (...) ndarray
+        ΔE00, dimensionless (1 ≈ just noticeable).
+    """
+    colour = import_colour()
+    return np.asarray(
+        colour.difference.delta_E_CIE2000(
+            xyz_to_lab(XYZ_a, white_XYZ), xyz_to_lab(XYZ_b, white_XYZ)
+        ),
+        float,
+    )
