@@ -10,7 +10,9 @@ own XYZ exactly.  The correction is the smallest one in the χ² sense,
     w = P ⊙ (1 + Aᵀλ),   (A·diag(P)·Aᵀ)·λ = XYZ − A·P ,
 
 so empty bands stay empty and the weights stay positive whenever the correction is
-small (it is the quadrature error of ``N`` point samples, tiny for ``N ≳ 8``).  Where it
+small (it is the quadrature error of ``N`` point samples, tiny for ``N ≳ 8``).  With
+four or more bands a fourth row of ones in ``A`` (target ``Σ_b P_b``) keeps the
+pixel's power as well: the colour is exact and the flux unchanged.  Where it
 would make a weight negative, that band is dropped and the system solved again on
 the rest; a pixel whose colour no non-negative combination of its bands can reach
 (possible with very few bands) keeps its non-negative best fit and is reported.
@@ -98,7 +100,12 @@ class MatchReport:
 
 
 def xyz_matched_weights(
-    band_power: np.ndarray, target_xyz: np.ndarray, cmf_at_centres: np.ndarray, *, max_passes: int = 4
+    band_power: np.ndarray,
+    target_xyz: np.ndarray,
+    cmf_at_centres: np.ndarray,
+    *,
+    max_passes: int = 4,
+    preserve_power: bool = True,
 ) -> tuple[np.ndarray, MatchReport]:
     """Correct band powers so that each pixel's rays have exactly its XYZ.
 
@@ -112,6 +119,9 @@ def xyz_matched_weights(
         ``x̄, ȳ, z̄`` at the band centres.
     max_passes
         Active-set passes that drop bands whose weight would turn negative.
+    preserve_power
+        Also keep each pixel's total power ``Σ_b w_b = Σ_b P_b`` (a fourth
+        constraint; needs at least four bands).
 
     Returns
     -------
@@ -122,6 +132,10 @@ def xyz_matched_weights(
     p = np.asarray(band_power, np.float64)
     xyz = np.asarray(target_xyz, np.float64)
     a = np.asarray(cmf_at_centres, np.float64).T  # (3, N)
+    if preserve_power and a.shape[1] >= 4:
+        # A fourth constraint keeps each pixel's total power: Σ_b w_b = Σ_b P_b.
+        a = np.vstack([a, np.ones(a.shape[1])])
+        xyz = np.hstack([xyz, p.sum(axis=1, keepdims=True)])
     active = p > 0
     w = p.copy()
     for _ in range(max_passes):
@@ -135,7 +149,7 @@ def xyz_matched_weights(
             break
         active &= ~negative
     w = np.maximum(w, 0.0)
-    err = np.abs(w @ a.T - xyz)
+    err = np.abs(w @ a.T - xyz)[:, :3]
     scale = np.maximum(np.abs(xyz[:, 1]), 1e-300)
     rel = err.max(axis=1) / scale
     bad = rel > 1e-6
