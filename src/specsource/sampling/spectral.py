@@ -129,7 +129,9 @@ def lhs(key: np.ndarray, jitter: np.ndarray, group_start: np.ndarray, group_size
         ``n`` of each ray's group.
     """
     n = key.size
-    order = np.lexsort((key, group_start))  # by group, then by key
+    # Sort by group, then by key, in one float sort: groups start at distinct ray indices
+    # at least one apart, so ``start + key`` (key < 1) orders by group first.
+    order = np.argsort(group_start + key)
     perm = np.empty(n, np.int64)
     perm[order] = np.arange(n)
     perm -= group_start  # rank of the ray's key within its group: a random permutation
