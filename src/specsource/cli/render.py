@@ -1,0 +1,307 @@
+"""``specsource render RAYFILE``: trace a ray file through a lens and write a true-colour PNG.
+
+Also ``specsource study dispersion``: the dispersive-system studies (:mod:`specsource.preview.studies`).
+Both are added to the application by :func:`register`.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+__all__ = ["register", "render_command", "run_render", "study_dispersion_command"]
+
+_LENS = "Lens"
+_IMAGE = "Image"
+
+
+def default_png_path(rayfile: Path, system: str) -> Path:
+    """``<rayfile without suffix>-<system>.png`` beside the ray file."""
+    tag = Path(system).stem if system.lower().endswith(".zmx") else system.lower()
+    return rayfile.with_name(f"{rayfile.stem}-{tag}.png")
+
+
+def render_command(
+    rayfile: Annotated[
+        Path,
+        typer.Argument(
+            help="Ray file (.txt, .sdf, .dat, .npy); its JSON sidecar gives the geometry."
+        ),
+    ],
+    system: Annotated[
+        str,
+        typer.Option(
+            "--system",
+            help="ideal | singlet | prism | triplet | PATH.zmx (real systems need: pip install 'specsource[verify]').",
+        ),
+    ] = "ideal",
+    output: Annotated[
+        Path | None,
+        typer.Option(
+            "--output", "-o", help="PNG to write (default: <rayfile>-<system>.png beside it)."
+        ),
+    ] = None,
+    focal_length: Annotated[
+        float | None,
+        typer.Option(
+            "--focal-length",
+            help="Focal length, mm: ideal lens (50), singlet (100), prism camera lens (100).",
+            rich_help_panel=_LENS,
+        ),
+    ] = None,
+    object_distance: Annotated[
+        float | None,
+        typer.Option(
+            "--object-distance",
+            help="Scene-to-lens distance, mm (default: from the ray file's sidecar; else infinity).",
+            rich_help_panel=_LENS,
+        ),
+    ] = None,
+    glass: Annotated[
+        str | None,
+        typer.Option(
+            "--glass",
+            help="Ideal lens only: make it a chromatic thin lens of this glass (N-BK7, F2, N-SF11, NAME:catalogue).",
+            rich_help_panel=_LENS,
+        ),
+    ] = None,
+    focus_wavelength: Annotated[
+        float | None,
+        typer.Option(
+            "--focus-wavelength",
+            help="Wavelength the image plane is focused for, nm (default 587.56, the d line).",
+            rich_help_panel=_LENS,
+        ),
+    ] = None,
+    grid: Annotated[
+        str,
+        typer.Option(
+            "--grid",
+            help="source: the image of the source's pixel grid (needs the sidecar) | auto: where the rays land.",
+            rich_help_panel=_IMAGE,
+        ),
+    ] = "auto",
+    size: Annotated[
+        int | None,
+        typer.Option(
+            "--size",
+            help="Long side of an auto grid, pixels (default 512).",
+            rich_help_panel=_IMAGE,
+        ),
+    ] = None,
+    exposure: Annotated[
+        float | None,
+        typer.Option(
+            "--exposure",
+            help="EV: linear sRGB = M·XYZ·2^EV with XYZ in W/m² (default: auto, reported).",
+            rich_help_panel=_IMAGE,
+        ),
+    ] = None,
+    exr: Annotated[
+        Path | None,
+        typer.Option(
+            "--exr",
+            help="Also write the per-band irradiance as a spectral EXR (Fichet 2021 layout).",
+            rich_help_panel=_IMAGE,
+        ),
+    ] = None,
+    chunk_rays: Annotated[
+        int, typer.Option("--chunk-rays", help="Rays traced at a time (memory bound).")
+    ] = 1 << 20,
+    json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors.")] = False,
+) -> None:
+    """Render a ray file through an ideal lens or a real system; write an sRGB PNG."""
+    run_render(
+        rayfile,
+        system=system,
+        output=output,
+        focal_length_mm=focal_length,
+        object_distance_mm=object_distance,
+        glass=glass,
+        focus_wavelength_nm=focus_wavelength,
+        grid=grid,
+        size_px=size,
+        exposure_ev=exposure,
+        exr=exr,
+        chunk_rays=chunk_rays,
+        json_output=json_output,
+        quiet=quiet,
+    )
+
+
+def run_render(
+    rayfile: Path,
+    *,
+    system: str = "ideal",
+    output: Path | None = None,
+    focal_length_mm: float | None = None,
+    object_distance_mm: float | None = None,
+    glass: str | None = None,
+    focus_wavelength_nm: float | None = None,
+    grid: str = "auto",
+    size_px: int | None = None,
+    exposure_ev: float | None = None,
+    exr: Path | None = None,
+    chunk_rays: int = 1 << 20,
+    json_output: bool = False,
+    quiet: bool = False,
+) -> dict[str, Any]:
+    """Render, write the outputs and report (returns the JSON report)."""
+    from specsource.cli._common import print_json, progress_bar
+    from specsource.errors import OptionError
+    from specsource.preview.output import write_render_outputs
+    from specsource.preview.renderer import render
+
+    if grid not in ("source", "auto"):
+        raise OptionError("--grid", f"expected source or auto, got {grid!r}")
+    png = output if output is not None else default_png_path(rayfile, system)
+    for option, path in (("--output", png), ("--exr", exr)):
+        if path is not None and not path.parent.is_dir():
+            raise OptionError(option, f"{path}: directory {path.parent} does not exist")
+    with progress_bar("tracing rays", enabled=not (quiet or json_output)) as progress:
+        result = render(
+            rayfile,
+            system,
+            object_distance_mm=object_distance_mm,
+            grid=grid,  # type: ignore[arg-type]
+            size_px=size_px,
+            spectral=exr is not None,
+            chunk_rays=chunk_rays,
+            progress=progress,  # type: ignore[arg-type]
+            focal_length_mm=focal_length_mm,
+            glass=glass,
+            focus_wavelength_nm=focus_wavelength_nm,
+        )
+    written = write_render_outputs(result, png, exr=exr, exposure_ev=exposure_ev)
+    report = {
+        "rayfile": str(rayfile),
+        **result.to_dict(),
+        "png": str(written.png),
+        "exr": str(written.exr) if written.exr is not None else None,
+        "exposure_ev": written.exposure_ev,
+    }
+    if json_output:
+        print_json(report)
+    elif not quiet:
+        s = result.stats
+        unit = result.flux_units
+        g = result.grid
+        w, h = g.size_mm
+        print(
+            f"traced {s.n_rays} rays through {result.system.get('name')}: {s.n_lost} lost "
+            f"({s.n_missed} missed, {s.n_vignetted} vignetted); flux in {s.flux_in:.6g} {unit}, "
+            f"out {s.flux_out:.6g} {unit}"
+        )
+        print(
+            f"image plane {w:.4g} x {h:.4g} mm, {g.nx} x {g.ny} pixels ({g.kind} grid), exposure {written.exposure_ev:+.2f} EV"
+        )
+        for wl, dev in result.deviation_by_band().items():
+            print(f"deviation   {wl} nm: {dev:.4f} deg")
+        print(
+            f"wrote {written.png}" + (f" and {written.exr}" if written.exr else ""), file=sys.stdout
+        )
+    return report
+
+
+def study_dispersion_command(
+    rayfiles: Annotated[
+        list[Path] | None,
+        typer.Argument(
+            help="Ray files of one scene (rgb3, 8 bands, 31 bands, continuous...); or use --slit."
+        ),
+    ] = None,
+    slit: Annotated[
+        bool,
+        typer.Option(
+            "--slit",
+            help="Make the white-slit scene and its rgb3, 8-band, 31-band and continuous sources first.",
+        ),
+    ] = False,
+    rays_per_pixel: Annotated[
+        int, typer.Option("--rays-per-pixel", help="Rays per pixel of the --slit sources.")
+    ] = 2000,
+    output_dir: Annotated[
+        Path, typer.Option("--output-dir", "-o", help="Where to write the sources and pictures.")
+    ] = Path("specsource-study"),
+    label: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--label", help="Name of each ray file in the report (repeat; default: file stem)."
+        ),
+    ] = None,
+    systems: Annotated[
+        str,
+        typer.Option(
+            "--systems",
+            help="Comma-separated: prism, singlet, ideal-chromatic (default prism,singlet).",
+        ),
+    ] = "prism,singlet",
+    focus_wavelength: Annotated[
+        float,
+        typer.Option("--focus-wavelength", help="Green focus / minimum-deviation wavelength, nm."),
+    ] = 550.0,
+    filter_spec: Annotated[
+        str | None,
+        typer.Option(
+            "--filter",
+            help="Also a filter study: bandpass:CENTER:FWHM, longpass:EDGE:WIDTH or shortpass:EDGE:WIDTH (nm).",
+        ),
+    ] = None,
+    reference: Annotated[
+        Path | None,
+        typer.Option(
+            "--reference",
+            help="Ray file the filter study compares against (default: the last ray file).",
+        ),
+    ] = None,
+    json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Dispersion study: each source through a prism and a singlet, quantified."""
+    from specsource.cli._common import print_json
+    from specsource.errors import OptionError
+    from specsource.preview.studies import dispersion_study, format_study, slit_sources
+
+    files = list(rayfiles or [])
+    labels = list(label) if label else None
+    skipped: dict[str, str] = {}
+    if slit:
+        if files:
+            raise OptionError("--slit", "makes its own sources; give no ray files with it")
+        made, skipped = slit_sources(output_dir, rays_per_pixel=rays_per_pixel)
+        files, labels = list(made.values()), list(made)
+    if not files:
+        raise OptionError("RAYFILES", "expected ray files of one scene, or --slit")
+    report = dispersion_study(
+        files,
+        output_dir,
+        labels=labels,
+        systems=tuple(s.strip() for s in systems.split(",") if s.strip()),
+        focus_wavelength_nm=focus_wavelength,
+        filter_spec=filter_spec,
+        reference=reference,
+    )
+    if skipped:
+        report["sources_not_made"] = skipped
+    if json_output:
+        print_json(report)
+    else:
+        print(format_study(report))
+        for name, why in skipped.items():
+            print(f"not made: {name} ({why})")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``render`` and ``study dispersion`` to the application."""
+    app.command("render")(render_command)
+    study = typer.Typer(
+        name="study",
+        help="Studies of what dispersive optics do with a source (prism, singlet, filters).",
+        no_args_is_help=True,
+        rich_markup_mode=None,
+    )
+    study.command("dispersion")(study_dispersion_command)
+    app.add_typer(study, name="study")
