@@ -16,6 +16,7 @@ Usage::
 
     python benchmarks/bench_convert.py                 # the two cases of the issue
     python benchmarks/bench_convert.py --large         # plus 1500 rays/pixel (28 M rays)
+    python benchmarks/bench_convert.py --spectral      # plus 31 bands and continuous, every format
     python benchmarks/bench_convert.py --json out.json --repeat 3
 """
 
@@ -40,8 +41,8 @@ _CONVERT = textwrap.dedent(
     import json, resource, sys, time
     from specsource import convert
     from specsource.config import build_config, load_toml
-    image, wizard, out, m = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
-    cfg = build_config(load_toml(wizard) | {"rays-per-pixel": m})
+    image, wizard, out, m, extra = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]), json.loads(sys.argv[5])
+    cfg = build_config(load_toml(wizard) | {"rays-per-pixel": m} | extra)
     t = time.perf_counter()
     r = convert(image, out, cfg)
     dt = time.perf_counter() - t
@@ -100,16 +101,37 @@ def machine() -> str:
     return f"{cpu}, {cores} cores, Python {platform.python_version()}, load average {load}"
 
 
-def bench(cases: list[tuple[str, int]], repeat: int) -> dict:
+#: Spectral cases: the wizard's geometry, the mode switched to spectral.
+SPECTRAL_31 = {"mode": "spectral", "bands": 31}
+SPECTRAL_CONTINUOUS = {"mode": "spectral"}
+
+
+_FORMATS = {
+    ".sdf": "zemax",
+    ".txt": "tracepro",
+    ".npy": "npy",
+    ".dat": "zemax-flux",
+    ".tm25ray": "tm25",
+    ".ray": "lighttools",
+}
+
+
+def _label(extra: dict) -> str:
+    if extra.get("mode") != "spectral":
+        return "rgb3"
+    return f"{extra['bands']} bands" if "bands" in extra else "continuous"
+
+
+def bench(cases: list[tuple[str, int, dict]], repeat: int) -> dict:
     """Run every case ``repeat`` times (best time kept) with its same-size numpy baseline."""
     rows = []
     with tempfile.TemporaryDirectory(prefix="specsource-bench-") as tmp:
         floor = _run(_IMPORT)["peak_mb"]
-        for suffix, m in cases:
+        for suffix, m, extra in cases:
             out = Path(tmp) / f"rays{suffix}"
             best = None
             for _ in range(repeat):
-                r = _run(_CONVERT, str(IMAGE), str(WIZARD), str(out), str(m))
+                r = _run(_CONVERT, str(IMAGE), str(WIZARD), str(out), str(m), json.dumps(extra))
                 if best is None or r["seconds"] < best["seconds"]:
                     best = r
             nbytes = out.stat().st_size
@@ -122,7 +144,8 @@ def bench(cases: list[tuple[str, int]], repeat: int) -> dict:
             (Path(tmp) / "rays.json").unlink(missing_ok=True)
             rows.append(
                 {
-                    "format": {".sdf": "zemax", ".txt": "tracepro", ".npy": "npy", ".dat": "zemax-flux"}[suffix],
+                    "mode": _label(extra),
+                    "format": _FORMATS[suffix],
                     "rays_per_pixel": m,
                     "n_rays": best["n_rays"],
                     "bytes": nbytes,
@@ -143,14 +166,23 @@ def markdown(result: dict) -> str:
         f"Machine: {result['machine']}; best of {result['repeat']}; "
         f"import-only process peak {result['import_peak_mb']:.0f} MB.",
         "",
-        "| format | rays/pixel | rays | file MB | seconds | rays/s | × numpy write of same bytes | peak MB |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| mode | format | rays/pixel | rays | file MB | seconds | rays/s | × numpy write of same bytes "
+        "| × rgb3 time (same format) | peak MB |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
+    rgb3 = {(r["format"], r["rays_per_pixel"]): r for r in result["rows"] if r["mode"] == "rgb3"}
     for r in result["rows"]:
+        base = rgb3.get((r["format"], r["rays_per_pixel"]))
+        vs = "—"
+        if base is not None and r["mode"] != "rgb3":
+            vs = f"{(r['seconds'] / r['n_rays']) / (base['seconds'] / base['n_rays']):.2f}"
         lines.append(
-            f"| {r['format']} | {r['rays_per_pixel']} | {r['n_rays']:,} | {r['bytes'] / 1e6:.1f} | "
-            f"{r['seconds']:.2f} | {r['rays_per_s'] / 1e6:.2f} M | {r['ratio_to_numpy_write']:.1f} | {r['peak_mb']:.0f} |"
+            f"| {r['mode']} | {r['format']} | {r['rays_per_pixel']} | {r['n_rays']:,} | {r['bytes'] / 1e6:.1f} | "
+            f"{r['seconds']:.2f} | {r['rays_per_s'] / 1e6:.2f} M | {r['ratio_to_numpy_write']:.1f} | {vs} | "
+            f"{r['peak_mb']:.0f} |"
         )
+    lines.append("")
+    lines.append("× rgb3 time is per ray: the spectral case's seconds per ray over rgb3's, same format, same run.")
     return "\n".join(lines)
 
 
@@ -158,11 +190,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=2, help="runs per case (best kept)")
     parser.add_argument("--large", action="store_true", help="add 1500 rays/pixel to Zemax (about 28 M rays, 0.9 GB)")
+    parser.add_argument("--spectral", action="store_true", help="add the spectral cases (31 bands, continuous) per format")
     parser.add_argument("--json", type=Path, help="also write the results as JSON")
     args = parser.parse_args()
-    cases = [(".sdf", 150), (".txt", 150)]
+    cases: list[tuple[str, int, dict]] = [(".sdf", 150, {}), (".txt", 150, {})]
+    if args.spectral:
+        # The manual's example at 31 bands and continuous (the wizard's mean of 150 rays per lit pixel).
+        for suffix in (".sdf", ".tm25ray", ".ray", ".npy", ".txt"):
+            if suffix not in (".sdf", ".txt"):
+                cases.append((suffix, 150, {}))
+            cases.append((suffix, 150, SPECTRAL_31))
+            cases.append((suffix, 150, SPECTRAL_CONTINUOUS))
     if args.large:
-        cases.append((".sdf", 1500))
+        cases.append((".sdf", 1500, {}))
+        if args.spectral:
+            cases.append((".sdf", 1500, SPECTRAL_CONTINUOUS))
     result = bench(cases, args.repeat)
     print(markdown(result))
     if args.json:

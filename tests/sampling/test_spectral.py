@@ -291,3 +291,43 @@ def test_auto_bands_fit_the_scene():
     assert 3 <= smooth.bands.n < spiky.bands.n
     loose, _, _ = generate(rgb, scene=SCENE, target=TARGET, options={"bands": "auto", "tolerance": 0.2, "rays-per-pixel": 5})
     assert loose.bands.n < smooth.bands.n
+
+
+def test_auto_bands_grey_needs_fewer_than_saturated_and_meets_its_tolerance():
+    grey, _, _ = generate(np.full((4, 4, 3), 0.5), scene=SCENE, target=TARGET, options={"bands": "auto", "rays-per-pixel": 5})
+    saturated_rgb = two_patches((0.9, 0.02, 0.01), (0.01, 0.05, 0.9))
+    saturated, info, _ = generate(saturated_rgb, scene=SCENE, target=TARGET, options={"bands": "auto", "rays-per-pixel": 5})
+    assert grey.bands.n < saturated.bands.n
+    auto = info.auto
+    assert auto.error <= auto.tolerance == 0.05
+    assert auto.error_one_fewer is None or auto.error_one_fewer > auto.tolerance
+    # The reported error is what N bands make of the scene's spectra: recomputed here, finer,
+    # on one pixel of each patch, weighted by power like the scene's pixels.
+    lo, hi = saturated.bands.edges_nm[0], saturated.bands.edges_nm[-1]
+    wl = np.arange(lo, hi + 0.5, 0.25)
+    errors, powers = [], []
+    for pixel in (0, 11):
+        s = saturated.model.evaluate(wl, index=[pixel])[0]
+        which = np.clip(np.searchsorted(saturated.bands.edges_nm, wl, side="right") - 1, 0, saturated.bands.n - 1)
+        means = np.array([s[which == b].mean() for b in range(saturated.bands.n)])
+        powers.append(np.trapezoid(s, wl))
+        errors.append(np.trapezoid(np.abs(s - means[which]), wl) / powers[-1])
+    assert np.average(errors, weights=powers) == pytest.approx(auto.error, abs=2e-3)
+
+
+@pytest.mark.parametrize("bands", [None, 16])
+def test_chunks_of_one_block_seven_blocks_or_the_whole_image_give_the_same_rays(bands):
+    """Chunk sizes in blocks (64 x 64 pixels): one block's rays, seven blocks' rays, everything."""
+    rgb = np.random.default_rng(4).uniform(0, 1, (130, 260, 3))  # 3 x 5 blocks
+    cfg = build_config({"rays-per-pixel": 2, **({"bands": bands} if bands else {})})
+    plan, _ = plan_spectral(rgb, rgb.max(axis=2) > 0, working_space="sRGB", white_luminance_cd_m2=100,
+                            scene=SCENE, target=TARGET, options=cfg.spectral, photometric=False)  # fmt: skip
+    one_block = int(plan.counts[:64, :64].sum())
+
+    def run(chunk: int) -> bytes:
+        parts = iter_spectral_rays(plan, SCENE, TARGET, seed=7, chunk_rays=chunk)
+        return RayBatch.concatenate(b for b, _ in parts).to_records().tobytes()
+
+    whole = run(plan.n_rays)
+    assert run(one_block) == whole
+    assert run(7 * one_block) == whole
