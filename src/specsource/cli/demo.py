@@ -30,7 +30,8 @@ def demo_command(
     full: Annotated[
         bool,
         typer.Option(
-            "--full/--quick", help="Also write the manual's 150-rays-per-pixel file (about 90 MB)."
+            "--full/--quick",
+            help="Also write the manual's 150-rays-per-pixel file (90 MB) and a 31-band spectral one.",
         ),
     ] = True,
 ) -> None:
@@ -56,6 +57,16 @@ def demo_command(
             output_dir / "TestBitmap150RaysPerPixel.sdf",
             {"rays-per-pixel": 150},
             config_path=config,
+        )
+        from specsource.config import load_toml
+
+        rgb3_only = ("mode", "wavelengths-nm", "weights")
+        wizard = {k: v for k, v in load_toml(config).items() if k not in rgb3_only}
+        print("step 3  beyond the manual: the scene's spectrum in 31 bands, colour exact (IES TM-25)")
+        run_convert(
+            image,
+            output_dir / "TestBitmapSpectral31Bands.tm25ray",
+            wizard | {"bands": 31, "rays-per-pixel": 150},
         )
     print(
         f"done: insert the files as a file source at (0,0,0); `specsource inspect {first.path}` describes one"
