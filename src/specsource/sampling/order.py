@@ -31,7 +31,7 @@ from specsource.rays import RAY_DTYPE, RayBatch
 __all__ = ["BUCKET_RAYS", "shuffled"]
 
 #: Target rays per bucket (bounds the memory of the shuffle: ~40 bytes a ray).
-BUCKET_RAYS = 2 << 20
+BUCKET_RAYS = 1 << 20
 
 _ORDER_STREAM = 0x4F52  # "OR": keeps permutation streams apart from block streams
 

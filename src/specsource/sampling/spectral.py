@@ -58,6 +58,8 @@ GRID_STEP_NM = 1.0
 #: Band mode: largest relative change of a band's flux the colour correction may make;
 #: a pixel needing more (its rays missed bands its colour needs) is reported as inexact.
 MAX_CORRECTION = 0.5
+#: Most rays per generation task in spectral mode.
+SPECTRAL_TASK_RAYS = 1 << 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -231,7 +233,9 @@ def iter_spectral_rays(
         )
         return batch, keys
 
-    tasks = block_tasks(plan.counts, chunk_rays, whole_pixels=True)
+    # A spectral ray needs several times the temporaries of an rgb3 ray: smaller tasks keep the
+    # memory of the tasks in flight (threads × window) bounded; the output does not change.
+    tasks = block_tasks(plan.counts, min(chunk_rays, SPECTRAL_TASK_RAYS), whole_pixels=True)
     yield from ordered_map(generate, tasks, workers=workers)
 
 
