@@ -42,7 +42,10 @@ _CONVERT = textwrap.dedent(
     from specsource import convert
     from specsource.config import build_config, load_toml
     image, wizard, out, m, extra = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]), json.loads(sys.argv[5])
-    cfg = build_config(load_toml(wizard) | {"rays-per-pixel": m} | extra)
+    wiz = load_toml(wizard)
+    if extra.get("mode") == "spectral":  # the wizard's three wavelengths and weights are rgb3's
+        wiz = {k: v for k, v in wiz.items() if k not in ("wavelengths-nm", "weights")}
+    cfg = build_config(wiz | {"rays-per-pixel": m} | extra)
     t = time.perf_counter()
     r = convert(image, out, cfg)
     dt = time.perf_counter() - t
