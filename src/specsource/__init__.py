@@ -11,6 +11,7 @@ from typing import Any
 from specsource._version import __version__
 
 __all__ = [
+    "UPSAMPLE_METHODS",
     "ConvertConfig",
     "Image",
     "RayBatch",
@@ -18,8 +19,11 @@ __all__ = [
     "Target",
     "__version__",
     "convert",
+    "linearise",
     "read_image",
     "read_rays",
+    "upsample",
+    "upsample_coefficients",
 ]
 
 _LAZY = {
@@ -28,9 +32,13 @@ _LAZY = {
     "RayBatch": "specsource.rays",
     "Scene": "specsource.geometry",
     "Target": "specsource.geometry",
+    "UPSAMPLE_METHODS": "specsource.spectra",
     "convert": "specsource.source",
+    "linearise": "specsource.colourspace",
     "read_image": "specsource.imaging.decode",
     "read_rays": "specsource.formats",
+    "upsample": "specsource.spectra",
+    "upsample_coefficients": "specsource.spectra",
 }
 
 

@@ -115,3 +115,24 @@ def test_text_output(tmp_path, capsys):
     assert code == 0
     lines = dict(line.split(None, 1) for line in out.splitlines())
     assert lines["colourspace"] == "sRGB" and lines["rule"] == "srgb"
+
+
+def test_upsampling_report_only_when_asked(tmp_path, capsys):
+    px = np.zeros((2, 3, 3), np.uint8)
+    px[0, 0], px[1, 2] = (255, 0, 0), (30, 200, 90)
+    path = tmp_path / "u.png"
+    _png(path, px, [(b"sRGB", b"\x00")])
+    code, info, _ = _run(capsys, str(path), "--json")
+    assert code == 0 and "upsampling" not in info
+    code, info, err = _run(capsys, str(path), "--json", "--upsampling")
+    assert code == 0, err
+    u = info["upsampling"]
+    assert (u["method"], u["colourspace"], u["mode"]) == ("jakob2019", "sRGB", "emission")
+    assert u["pixels"] == 6
+    assert u["unreachable_pixels"] == 0 and 0 <= u["worst_delta_E"] < 0.01
+    assert u["delta_E_threshold"] == 1.0
+    code, out, _ = _run(capsys, str(path), "--upsampling")
+    lines = dict(line.split(None, 1) for line in out.splitlines())
+    assert lines["upsampling"].startswith(
+        "jakob2019 emission in sRGB: 0 of 6 pixels unreachable (ΔE00 > 1), worst ΔE00 "
+    )

@@ -9,6 +9,11 @@ clipped_pixels`` (see :func:`image_info`).
 
 Unlike ``convert``, ``info`` reports NaN/Inf rather than refusing the image:
 ``--nan`` defaults to ``zero`` here (the count is in ``nan_pixels``).
+
+``--upsampling`` adds the key ``upsampling``: for the spectral model the default
+``convert`` uses (jakob2019, emission, in the working space), how many pixels it
+cannot reach (ΔE00 above 1) and the worst ΔE00 (issue 4, item 4; see
+:func:`upsampling_report`).  It is opt-in: about 27 s for a 4K image on 2 cores.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from typing import Annotated, Any
 
 import typer
 
-__all__ = ["INFO_KEYS", "image_info", "info_command"]
+__all__ = ["INFO_KEYS", "image_info", "info_command", "upsampling_report"]
 
 #: The keys ``info --json`` always prints (issue 3, item 6), in order.
 INFO_KEYS = (
@@ -53,6 +58,7 @@ def image_info(
     gamut: str = "clip",
     white_luminance: float | None = None,
     exposure_ev: float = 0.0,
+    upsampling: bool = False,
 ) -> dict[str, Any]:
     """The facts ``info`` prints, as a JSON-friendly mapping.
 
@@ -65,6 +71,9 @@ def image_info(
     colourspace, working_space, nan, gamut, white_luminance, exposure_ev
         As for :func:`~specsource.colourspace.linearisation.linearise` (``nan``
         defaults to ``"zero"`` here, so that NaNs are counted, not refused).
+    upsampling
+        Also check every pixel against the default spectral model and add
+        ``upsampling`` (see :func:`upsampling_report`; costs seconds per megapixel).
 
     Returns
     -------
@@ -75,7 +84,7 @@ def image_info(
         ``primaries``, ``white``, ``colourspace_details``, ``white_luminance_cd_m2``,
         ``exposure_ev``, ``alpha``, ``transparent_pixels``, ``emitting_pixels``,
         ``layer``, ``layers``, ``warnings``, and ``video`` (codec, frame rate,
-        time, duration, YUV matrix and range) for video files.
+        time, duration, YUV matrix and range) for video files; ``upsampling`` when asked.
     """
     import numpy as np
 
@@ -148,7 +157,69 @@ def image_info(
                 md.get("video:color_range"),
             ],
         }
+    if upsampling:
+        out["upsampling"] = upsampling_report(lin)
     return out
+
+
+def upsampling_report(lin: Any, method: str = "jakob2019") -> dict[str, Any]:
+    """How well the default spectral model reaches a linearised image's colours.
+
+    The model is the one ``convert`` uses by default: ``method`` in emission mode
+    in the working space, with the gamut check on (also for sRGB, where
+    ``convert`` skips it): the report of
+    :func:`~specsource.spectra.upsample_coefficients` (``.report.as_dict()``).
+
+    Parameters
+    ----------
+    lin : LinearImage
+        From :func:`~specsource.colourspace.linearise`.
+    method
+        The upsampling method.
+
+    Returns
+    -------
+    dict
+        ``method``, ``colourspace``, ``mode``, ``pixels`` (checked, all pixels),
+        ``unreachable_pixels`` (ΔE00 above ``delta_E_threshold``), ``worst_delta_E``
+        (ΔE00, colour at ``Y = 1``), ``delta_E_threshold``, ``notes``, ``seconds``.
+
+    Raises
+    ------
+    OptionError
+        If the working space has no spectral model (ACES2065-1).
+    """
+    import time
+
+    import numpy as np
+
+    from specsource.errors import OptionError
+    from specsource.spectra import upsample_coefficients
+    from specsource.spectra._colorimetry import resolve_colourspace
+
+    try:
+        space = resolve_colourspace(lin.working_space)
+    except OptionError:
+        raise OptionError(
+            "--working-space",
+            f"{lin.working_space!r} has no spectral model; use sRGB, Rec.2020, ACEScg or "
+            "Display P3 with --upsampling",
+        ) from None
+    rgb = np.where(np.asarray(lin.mask)[..., None], np.asarray(lin.rgb), 0)
+    t0 = time.perf_counter()
+    model = upsample_coefficients(rgb, method, colourspace=space, mode="emission", check_gamut=True)
+    d = model.report.as_dict()
+    return {
+        "method": d["method"],
+        "colourspace": d["colourspace"],
+        "mode": d["mode"],
+        "pixels": d["n_pixels"],
+        "unreachable_pixels": d["n_unreachable"],
+        "worst_delta_E": d["worst_delta_E"],
+        "delta_E_threshold": d["delta_E_threshold"],
+        "notes": d["notes"],
+        "seconds": round(time.perf_counter() - t0, 3),
+    }
 
 
 def info_command(
@@ -179,6 +250,14 @@ def info_command(
         typer.Option(help="Luminance of RGB 1.0, cd/m² (default: file's, 203 for PQ/HLG, 100)."),
     ] = None,
     exposure: Annotated[float, typer.Option(help="Exposure adjustment, EV.")] = 0.0,
+    upsampling: Annotated[
+        bool,
+        typer.Option(
+            "--upsampling",
+            help="Also count the pixels the default spectral model (jakob2019 emission) "
+            "cannot reach, and the worst ΔE00 (seconds per megapixel).",
+        ),
+    ] = False,
     json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Describe an image: format, size, depth, frames, colour space and linear RGB range."""
@@ -195,6 +274,7 @@ def info_command(
         gamut=gamut,
         white_luminance=white_luminance,
         exposure_ev=exposure,
+        upsampling=upsampling,
     )
     if json_output:
         print_json(info)
@@ -203,6 +283,8 @@ def info_command(
     for key, value in info.items():
         if value is None or value == []:
             continue
+        if key == "upsampling":
+            value = _upsampling_line(value)
         if isinstance(value, list) and value and isinstance(value[0], float):
             value = ", ".join(f"{v:.6g}" for v in value)
         elif isinstance(value, list) and key == "warnings":
@@ -210,3 +292,13 @@ def info_command(
                 print(f"{'warning':<{width}}  {line}")
             continue
         print(f"{key:<{width}}  {value}")
+
+
+def _upsampling_line(u: dict[str, Any]) -> str:
+    head = f"{u['method']} {u['mode']} in {u['colourspace']}: "
+    if u["unreachable_pixels"] is None:
+        return head + "not checked"
+    return head + (
+        f"{u['unreachable_pixels']} of {u['pixels']} pixels unreachable "
+        f"(ΔE00 > {u['delta_E_threshold']:g}), worst ΔE00 {u['worst_delta_E']:.3g}"
+    )

@@ -7,7 +7,7 @@ from typing import Annotated, Any
 
 import typer
 
-__all__ = ["inspect_command", "ray_file_info"]
+__all__ = ["inspect_command", "ray_file_info", "upsample_report_lines"]
 
 _MAX_LISTED_WAVELENGTHS = 64
 
@@ -107,3 +107,48 @@ def inspect_command(
             )
         )
     print(f"sidecar     {'yes' if info['sidecar'] else 'no'}")
+    sidecar = info["sidecar"] if isinstance(info["sidecar"], dict) else {}
+    spectral = sidecar.get("spectral")
+    report = spectral.get("upsample") if isinstance(spectral, dict) else None
+    if isinstance(report, dict) and report:
+        for i, line in enumerate(upsample_report_lines(report)):
+            print(f"{'upsampling' if i == 0 else '':<12}{line}")
+
+
+def upsample_report_lines(report: dict[str, Any]) -> list[str]:
+    """Text lines of a sidecar's ``spectral.upsample`` record (an ``UpsampleReport``).
+
+    Parameters
+    ----------
+    report
+        :meth:`specsource.spectra.UpsampleReport.as_dict` as stored in the sidecar.
+
+    Returns
+    -------
+    list of str
+        What was run, the unreachable pixels and worst ΔE00 (or that the gamut was
+        not checked), out-of-range and near-black counts, then the notes.
+    """
+    head = (
+        f"{report.get('method', '?')} {report.get('mode', '?')} in "
+        f"{report.get('colourspace', '?')}, {report.get('n_pixels', '?')} pixels"
+    )
+    if report.get("n_unreachable") is None:
+        if not any("not checked" in str(n) for n in report.get("notes") or ()):
+            head += ": gamut not checked"
+    else:
+        worst = report.get("worst_delta_E")
+        head += (
+            f": {report['n_unreachable']} unreachable "
+            f"(ΔE00 > {report.get('delta_E_threshold', 1.0):g}), worst ΔE00 "
+            + ("?" if worst is None else f"{worst:.3g}")
+        )
+    lines = [head]
+    if report.get("n_out_of_range"):
+        lo, hi = report.get("min_value"), report.get("max_value")
+        extremes = "" if lo is None or hi is None else f" ({lo:.3g} to {hi:.3g})"
+        lines.append(f"{report['n_out_of_range']} spectra outside [0, 1]{extremes}")
+    if report.get("n_near_black"):
+        lines.append(f"{report['n_near_black']} pixels too dark for the method")
+    lines.extend(str(note) for note in report.get("notes") or ())
+    return lines

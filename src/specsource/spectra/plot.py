@@ -4,7 +4,7 @@ One curve per pixel and method: the curve takes the pixel's display colour
 (its RGB as sRGB, darkened where too light to see on white) and each method a
 line style (solid, dashed, dotted, dash-dot).  Lines are drawn anti-aliased in
 numpy (2× supersampling), text with OpenImageIO's bundled font, and the file
-is written by OpenImageIO.
+is written by OpenImageIO, atomically (a temporary name, then a rename).
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -116,6 +117,7 @@ def plot_pixel_spectra(
     size_px: tuple[int, int] = (960, 560),
     method_options: dict[str, dict[str, Any]] | None = None,
     reference: dict[str, tuple[Any, Any]] | None = None,
+    ylabel: str | None = None,
 ) -> Path:
     """Plot the spectra that methods recover for chosen pixels; write a PNG.
 
@@ -147,6 +149,10 @@ def plot_pixel_spectra(
         Extra curves, e.g. measured spectra: ``{label: (wavelengths_nm,
         values)}`` drawn solid dark grey, or ``{label: (wavelengths_nm,
         values, rgb)}`` drawn dotted in that RGB's colour.
+    ylabel
+        Label of the vertical axis (default: "relative spectral radiance" for
+        emission, "reflectance" for reflectance); give the units when
+        ``method_options`` change them (``white_luminance_cd_m2``, ``illuminant``).
 
     Returns
     -------
@@ -158,7 +164,8 @@ def plot_pixel_spectra(
     OptionError
         For pixels outside the image, unknown methods or options.
     SpecsourceError
-        If the PNG cannot be written.
+        If the PNG cannot be written (its directory missing...); no file is
+        left behind.
     """
     import OpenImageIO as oiio
 
@@ -167,6 +174,9 @@ def plot_pixel_spectra(
     img = np.asarray(rgb, float)
     if img.ndim != 3 or img.shape[2] != 3:
         raise OptionError("rgb", f"shape {img.shape}; expected an (H, W, 3) image")
+    out = Path(path)
+    if not out.parent.is_dir():
+        raise SpecsourceError(f"{out}: directory {out.parent} does not exist")
     h_img, w_img = img.shape[:2]
     pix = [(int(x), int(y)) for x, y in pixels]
     if not pix:
@@ -185,9 +195,10 @@ def plot_pixel_spectra(
     opts = method_options or {}
     picked = np.array([img[y, x] for x, y in pix])
     curves = []  # (label, values, colour, style)
-    ylabel = {"emission": "relative spectral radiance", "reflectance": "reflectance"}.get(
-        mode, mode
-    )
+    if ylabel is None:
+        ylabel = {"emission": "relative spectral radiance", "reflectance": "reflectance"}.get(
+            mode, mode
+        )
     for k, name in enumerate(methods):
         spec = UPSAMPLE_METHODS.get(str(name).lower())
         m_mode = mode if spec is None or mode in spec.modes else spec.modes[0]
@@ -268,9 +279,22 @@ def plot_pixel_spectra(
     for x, y, text, size in texts:
         if not oiio.ImageBufAlgo.render_text(buf, int(x), int(y), text, size, "", (0.1, 0.1, 0.1)):
             raise SpecsourceError(f"{path}: cannot draw text ({oiio.geterror() or buf.geterror()})")
-    out = Path(path)
     png = oiio.ImageBuf(oiio.ImageSpec(W, H, 3, oiio.UINT8))
     oiio.ImageBufAlgo.copy(png, buf, oiio.UINT8)
-    if not png.write(str(out), oiio.UINT8) or png.has_error:
-        raise SpecsourceError(f"{out}: cannot write the PNG ({png.geterror() or oiio.geterror()})")
+    # atomically: a temporary name with the same suffix (OpenImageIO picks the format from
+    # it), then a rename; nothing is left behind on failure
+    fd, tmp = tempfile.mkstemp(
+        prefix=out.name + ".", suffix=".tmp" + (out.suffix or ".png"), dir=out.parent
+    )
+    os.close(fd)
+    try:
+        if not png.write(tmp, oiio.UINT8) or png.has_error:
+            raise SpecsourceError(
+                f"{out}: cannot write the PNG ({png.geterror() or oiio.geterror()})"
+            )
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     return out
