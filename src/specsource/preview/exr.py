@@ -26,9 +26,10 @@ __all__ = ["fichet_channel_name", "write_spectral_exr"]
 
 
 def fichet_channel_name(wavelength_nm: float, layer: str = "S0") -> str:
-    """Channel name of one band: ``S0.550,000000nm``."""
-    value = f"{float(wavelength_nm):.6f}".replace(".", ",")
-    return f"{layer}.{value}nm"
+    """Channel name of one band: ``S0.550,000000nm`` (the spectral-EXR naming of :mod:`specsource.spectra.exr`)."""
+    from specsource.spectra.exr import channel_name
+
+    return channel_name(wavelength_nm, layer)
 
 
 def write_spectral_exr(
