@@ -16,7 +16,7 @@ __all__ = ["app", "main"]
 
 app = typer.Typer(
     name="specsource",
-    help="Turn images into ray source files for optical simulation (TracePro, Zemax OpticStudio, native .npy).",
+    help="Turn images into ray source files for optical simulation (TracePro, Zemax OpticStudio, IES TM-25, LightTools, native .npy).",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
