@@ -214,6 +214,8 @@ def convert(
             if progress is not None:
                 progress(done, job.n_rays)
     summary = writer.summary
+    if job.finish is not None:
+        job.finish()
     sidecar = write_sidecar(
         output,
         {
@@ -277,6 +279,7 @@ class _Job:
     expected_flux: float
     record: dict[str, Any]
     notes: list[str]
+    finish: Callable[[], None] | None = None
 
 
 def crop_scene(scene: Any, nx: int, ny: int, crop: tuple[int, int, int, int]) -> Any:
@@ -405,6 +408,21 @@ def _spectral_job(img: Image, config: ConvertConfig, seed: int, frame: int) -> _
         )
 
     wavelengths = None if plan.bands is None else [float(v) for v in plan.bands.centres_nm]
+
+    def finish() -> None:
+        if plan.bands is None:
+            return
+        inexact = sum(m.unmatched for m in plan.match)
+        worst = max((m.max_relative_error for m in plan.match), default=0.0)
+        record["spectral"]["inexact_pixels"] = inexact
+        record["spectral"]["max_relative_xyz_error"] = worst
+        if inexact:
+            notes.append(
+                f"{inexact} of {info.lit_pixels} pixels had too few rays for the {plan.bands.n} bands "
+                "their colour needs and keep unbiased but not colour-exact weights; "
+                "raise --rays-per-pixel or use fewer --bands"
+            )
+
     return _Job(
         scene=scene,
         n_rays=plan.n_rays,
@@ -414,6 +432,7 @@ def _spectral_job(img: Image, config: ConvertConfig, seed: int, frame: int) -> _
         expected_flux=info.power_W,
         record=record,
         notes=notes,
+        finish=finish,
     )
 
 

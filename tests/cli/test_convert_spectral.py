@@ -133,3 +133,15 @@ def test_hdr_exr_values_above_one_are_light_not_clipping(cli, tmp_path):
     assert bottom / top == pytest.approx(8.0, rel=0.03)
     # Rays follow power: the bright half gets about eight times the rays.
     assert np.sum(rays.row >= 2) / np.sum(rays.row < 2) == pytest.approx(8.0, rel=0.03)
+
+
+def test_band_mode_reports_pixels_with_too_few_rays_for_exact_colour(cli, png, tmp_path):
+    few, many = tmp_path / "few.npy", tmp_path / "many.npy"
+    r = cli("convert", png, "-o", few, "--bands", "31", "--rays-per-pixel", "4", "--seed", "1")
+    assert r.code == 0, r.err
+    assert "pixels had too few rays for the 31 bands" in r.err
+    side = read_sidecar(few)["spectral"]
+    assert 0 < side["inexact_pixels"] <= 9 * 16
+    assert cli("convert", png, "-o", many, "--bands", "8", "--rays-per-pixel", "200", "--seed", "1", "-q").code == 0
+    side = read_sidecar(many)["spectral"]
+    assert side["inexact_pixels"] == 0 and side["max_relative_xyz_error"] < 1e-6

@@ -395,7 +395,10 @@ def run_convert(
     merged.update({k: v for k, v in options.items() if v is not None})
     cfg = build_config(merged)
 
+    n_plan_notes = [0]
+
     def on_plan(plan: object) -> None:
+        n_plan_notes[0] = len(plan.notes)  # type: ignore[attr-defined]
         if quiet or json_output:
             return
         for note in plan.notes:  # type: ignore[attr-defined]
@@ -415,6 +418,8 @@ def run_convert(
     if json_output:
         print_json(_report(result))
     elif not quiet and result.written:
+        for note in result.notes[n_plan_notes[0] :]:  # type: ignore[attr-defined]
+            print(f"note: {note}", file=sys.stderr)
         unit = "lm" if cfg.units == "photometric" else "W"
         print(
             f"wrote {result.path} ({result.format}): {result.n_rays} rays, total flux {result.total_flux:.6g} {unit}, "
