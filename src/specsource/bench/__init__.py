@@ -1,1 +1,58 @@
-"""specsource.bench."""
+"""The speed/accuracy trade: what each setting costs and what it gets (``specsource bench``).
+
+=========================  ===================================================================
+:mod:`.grid`               the settings: method × mode × sampler × rays per pixel
+:mod:`.scene`              the bundled scene (ColorChecker + saturated primaries) and the slit
+:mod:`.case`               one setting in its own process: costs, stages, round-trip accuracy
+:mod:`.reference`          true colour, the manual's three-line colour, infinite-ray limits
+:mod:`.metrics`            CIE L*a*b*, CIEDE2000, PSNR, RMSE, misplaced fraction, Pareto front
+:mod:`.spectral_error`     RMSE against the measured ColorChecker reflectances
+:mod:`.dispersion`         a white slit through the F2 prism against a continuous reference
+:mod:`.baselines`          import floor, colour-science's per-colour API, the manual's own job
+:mod:`.runner`             :func:`run_bench`: all of the above, the rows
+:mod:`.report`             JSON, definitions, Pareto fronts, the markdown report
+:mod:`.chart`              the Pareto chart (PNG, no Matplotlib)
+:mod:`.machine`            the machine's description
+=========================  ===================================================================
+
+Names load on first use, so ``import specsource.bench`` stays light.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__all__ = [
+    "ROW_FIELDS",
+    "Setting",
+    "full_grid",
+    "markdown_report",
+    "pareto_chart",
+    "quick_grid",
+    "run_bench",
+    "to_json",
+]
+
+_LAZY = {
+    "ROW_FIELDS": "specsource.bench.runner",
+    "run_bench": "specsource.bench.runner",
+    "Setting": "specsource.bench.grid",
+    "full_grid": "specsource.bench.grid",
+    "quick_grid": "specsource.bench.grid",
+    "markdown_report": "specsource.bench.report",
+    "to_json": "specsource.bench.report",
+    "pareto_chart": "specsource.bench.chart",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'specsource.bench' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

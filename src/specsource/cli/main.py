@@ -41,16 +41,15 @@ def _root(
 
 
 def _register() -> None:
-    from specsource.cli import convert, demo, info, inspect, render
+    from specsource.cli import bench, convert, demo, info, inspect, render, spectra
 
     app.command("convert")(convert.convert_command)
     app.command("info")(info.info_command)
     app.command("inspect")(inspect.inspect_command)
     app.command("demo")(demo.demo_command)
-    from specsource.cli import spectra
-
     app.command("spectra")(spectra.spectra_command)
     render.register(app)  # render, study
+    bench.register(app)
 
 
 _register()
