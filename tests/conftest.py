@@ -1,8 +1,9 @@
-"""Shared fixtures: generated, never downloaded."""
+"""Shared fixtures (generated, never downloaded) and the in-process CLI runner."""
 
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,3 +33,31 @@ def example_png() -> Path:
 def example_toml() -> Path:
     """The manual's Source Wizard values."""
     return REPO / "data" / "examples" / "manual_example.toml"
+
+
+@dataclass
+class CliResult:
+    """Exit code, standard output and standard error of one ``specsource`` run."""
+
+    code: int
+    out: str
+    err: str
+
+
+@pytest.fixture
+def cli(capsys):
+    """Run ``specsource ARGS...`` in-process; returns its exit code and output."""
+    from specsource.cli.main import main
+
+    def run(*args: object) -> CliResult:
+        capsys.readouterr()
+        try:
+            main([str(a) for a in args])
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else 0
+        else:  # pragma: no cover - main always exits
+            code = 0
+        captured = capsys.readouterr()
+        return CliResult(code, captured.out, captured.err)
+
+    return run
