@@ -8,14 +8,29 @@ from typing import Annotated
 
 import typer
 
+from specsource.cli._options import (
+    SPECTRUM_PANEL,
+    ColourspaceOption,
+    ExposureOption,
+    GamutOption,
+    IlluminantOption,
+    InterpretationOption,
+    LayerOption,
+    NanOption,
+    RefineOption,
+    TimeOption,
+    WavelengthRangeOption,
+    WhiteLuminanceOption,
+    WorkingSpaceOption,
+)
+
 __all__ = ["convert_command", "run_convert"]
 
 Triple = Annotated[str | None, typer.Option(metavar="X,Y,Z")]
 
 _GEOMETRY = "Geometry (mm)"
 _RAYS = "Rays"
-_SPECTRUM = "Spectral mode"
-_COLOUR = "Colour management (spectral mode)"
+_SPECTRUM = SPECTRUM_PANEL
 
 
 def convert_command(
@@ -143,34 +158,16 @@ def convert_command(
         float | None,
         typer.Option(help="--bands auto: largest relative spectral error (default 0.05).", rich_help_panel=_SPECTRUM),
     ] = None,
-    wavelength_range: Annotated[
-        str | None,
-        typer.Option(
-            metavar="MIN,MAX", help="Spectral: wavelengths the rays span, nm (default 380,780).", rich_help_panel=_SPECTRUM
-        ),
-    ] = None,
+    wavelength_range: WavelengthRangeOption = None,
     method: Annotated[
         str | None,
         typer.Option(
             help="Upsampling: jakob2019 (default), mallett2019, otsu2018, smits1999.", rich_help_panel=_SPECTRUM
         ),
     ] = None,
-    refine: Annotated[
-        int | None, typer.Option(help="jakob2019: Gauss-Newton refinement steps (default 0).", rich_help_panel=_SPECTRUM)
-    ] = None,
-    interpretation: Annotated[
-        str | None,
-        typer.Option(
-            help="emission (default: RGB is emitted light) or reflectance (lit by --illuminant).",
-            rich_help_panel=_SPECTRUM,
-        ),
-    ] = None,
-    illuminant: Annotated[
-        str | None,
-        typer.Option(
-            help="Reflectance: the scene illuminant (D65, A, FL2, LED-B1...; default D65).", rich_help_panel=_SPECTRUM
-        ),
-    ] = None,
+    refine: RefineOption = None,
+    interpretation: InterpretationOption = None,
+    illuminant: IlluminantOption = None,
     sampler: Annotated[
         str | None, typer.Option(help="stratified (default) or random.", rich_help_panel=_SPECTRUM)
     ] = None,
@@ -178,36 +175,13 @@ def convert_command(
         str | None,
         typer.Option(help="radiometric (W, default) or photometric (lm; spectral mode).", rich_help_panel=_SPECTRUM),
     ] = None,
-    colourspace: Annotated[
-        str | None,
-        typer.Option(
-            help="Input colour space, overriding detection (sRGB, Adobe RGB (1998), Display P3, an OCIO name...).",
-            rich_help_panel=_COLOUR,
-        ),
-    ] = None,
-    working_space: Annotated[
-        str | None,
-        typer.Option(
-            help="Linear working space: sRGB (default), Rec.2020, ACEScg, Display P3.", rich_help_panel=_COLOUR
-        ),
-    ] = None,
-    nan: Annotated[
-        str | None, typer.Option(help="NaN/Inf pixels: error (default) or zero.", rich_help_panel=_COLOUR)
-    ] = None,
-    gamut: Annotated[
-        str | None,
-        typer.Option(help="Negative components after conversion: clip (default), error, keep.", rich_help_panel=_COLOUR),
-    ] = None,
-    white_luminance: Annotated[
-        float | None,
-        typer.Option(
-            metavar="CD_M2", help="What RGB 1.0 means, cd/m² (default: the file's, else 100).", rich_help_panel=_COLOUR
-        ),
-    ] = None,
-    exposure: Annotated[
-        float | None, typer.Option(metavar="EV", help="Exposure adjustment, EV (default 0).", rich_help_panel=_COLOUR)
-    ] = None,
-    layer: Annotated[str | None, typer.Option(help="EXR layer to read.", rich_help_panel=_COLOUR)] = None,
+    colourspace: ColourspaceOption = None,
+    working_space: WorkingSpaceOption = None,
+    nan: NanOption = None,
+    gamut: GamutOption = None,
+    white_luminance: WhiteLuminanceOption = None,
+    exposure: ExposureOption = None,
+    layer: LayerOption = None,
     crop: Annotated[
         str | None,
         typer.Option(metavar="X,Y,W,H", help="Convert only these pixels (they keep their place in the scene)."),
@@ -251,9 +225,7 @@ def convert_command(
         ),
     ] = None,
     frame: Annotated[int, typer.Option(help="Frame of a video or animated GIF (0-based).")] = 0,
-    time_s: Annotated[
-        float | None, typer.Option("--time", metavar="SECONDS", help="Or the video frame shown at this time.")
-    ] = None,
+    time_s: TimeOption = None,
     frames: Annotated[
         str | None,
         typer.Option(

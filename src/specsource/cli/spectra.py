@@ -25,10 +25,25 @@ from typing import Annotated, Any
 
 import typer
 
+from specsource.cli._options import (
+    SPECTRUM_PANEL,
+    ColourspaceOption,
+    ExposureOption,
+    GamutOption,
+    IlluminantOption,
+    InterpretationOption,
+    LayerOption,
+    NanOption,
+    RefineOption,
+    TimeOption,
+    WavelengthRangeOption,
+    WhiteLuminanceOption,
+    WorkingSpaceOption,
+)
+
 __all__ = ["UNITS", "parse_pixel", "run_spectra", "spectra_command", "wavelength_grid"]
 
-_COLOUR = "Colour management"
-_SPECTRUM = "Spectra"
+_SPECTRUM = SPECTRUM_PANEL
 
 #: Units of every spectrum this command prints, plots or writes.
 UNITS = "W·m⁻²·sr⁻¹·nm⁻¹"
@@ -132,87 +147,25 @@ def spectra_command(
             rich_help_panel=_SPECTRUM,
         ),
     ] = None,
-    refine: Annotated[
-        int | None,
-        typer.Option(
-            help="jakob2019: Gauss-Newton refinement steps (default 0).", rich_help_panel=_SPECTRUM
-        ),
-    ] = None,
-    interpretation: Annotated[
-        str | None,
-        typer.Option(
-            help="emission (default: RGB is emitted light) or reflectance (lit by --illuminant).",
-            rich_help_panel=_SPECTRUM,
-        ),
-    ] = None,
-    illuminant: Annotated[
-        str | None,
-        typer.Option(
-            help="Reflectance: the scene illuminant (D65, A, FL2, LED-B1...; default D65).",
-            rich_help_panel=_SPECTRUM,
-        ),
-    ] = None,
-    wavelength_range: Annotated[
-        str | None,
-        typer.Option(
-            metavar="MIN,MAX",
-            help="Wavelengths, nm (default 380,780).",
-            rich_help_panel=_SPECTRUM,
-        ),
-    ] = None,
+    refine: RefineOption = None,
+    interpretation: InterpretationOption = None,
+    illuminant: IlluminantOption = None,
+    wavelength_range: WavelengthRangeOption = None,
     step: Annotated[
         float | None,
         typer.Option(
             metavar="NM", help="Wavelength spacing, nm (default 5).", rich_help_panel=_SPECTRUM
         ),
     ] = None,
-    colourspace: Annotated[
-        str | None,
-        typer.Option(
-            help="Input colour space, overriding detection (sRGB, Adobe RGB (1998), an OCIO name...).",
-            rich_help_panel=_COLOUR,
-        ),
-    ] = None,
-    working_space: Annotated[
-        str | None,
-        typer.Option(
-            help="Linear working space: sRGB (default), Rec.2020, ACEScg, Display P3.",
-            rich_help_panel=_COLOUR,
-        ),
-    ] = None,
-    nan: Annotated[
-        str | None,
-        typer.Option(help="NaN/Inf pixels: error (default) or zero.", rich_help_panel=_COLOUR),
-    ] = None,
-    gamut: Annotated[
-        str | None,
-        typer.Option(
-            help="Negative components after conversion: clip (default), error, keep.",
-            rich_help_panel=_COLOUR,
-        ),
-    ] = None,
-    white_luminance: Annotated[
-        float | None,
-        typer.Option(
-            metavar="CD_M2",
-            help="What RGB 1.0 means, cd/m² (default: the file's, else 100).",
-            rich_help_panel=_COLOUR,
-        ),
-    ] = None,
-    exposure: Annotated[
-        float | None,
-        typer.Option(
-            metavar="EV", help="Exposure adjustment, EV (default 0).", rich_help_panel=_COLOUR
-        ),
-    ] = None,
-    layer: Annotated[
-        str | None, typer.Option(help="EXR layer to read.", rich_help_panel=_COLOUR)
-    ] = None,
+    colourspace: ColourspaceOption = None,
+    working_space: WorkingSpaceOption = None,
+    nan: NanOption = None,
+    gamut: GamutOption = None,
+    white_luminance: WhiteLuminanceOption = None,
+    exposure: ExposureOption = None,
+    layer: LayerOption = None,
     frame: Annotated[int, typer.Option(help="Frame of a video or animation (0-based).")] = 0,
-    time_s: Annotated[
-        float | None,
-        typer.Option("--time", metavar="SECONDS", help="Or the video frame shown at this time."),
-    ] = None,
+    time_s: TimeOption = None,
     json_output: Annotated[
         bool, typer.Option("--json", help="Print one JSON object: the pixels' spectra, the files.")
     ] = False,
