@@ -148,3 +148,22 @@ def test_band_mode_reports_pixels_with_too_few_rays_for_exact_colour(cli, png, t
     # The random test image has colours so saturated that 8 bands cannot reach a few of them.
     assert side["inexact_pixels"] < inexact_few / 5
     assert side["max_relative_xyz_error"] < 1e-6  # every other pixel is exact
+
+
+def test_downsample_averages_in_linear_light_and_keeps_the_scene(cli, tmp_path):
+    # Columns alternate black and white: the 2 x 2 average is half the white's linear value,
+    # which encodes to sRGB code 188, not 128.
+    pixels = np.zeros((8, 8, 3), np.uint8)
+    pixels[:, ::2] = 255
+    png = write_image(tmp_path / "stripes.png", pixels)
+    half = np.full((4, 4, 3), 188, np.uint8)
+    ref = write_image(tmp_path / "grey.png", half)
+    a, b = tmp_path / "a.npy", tmp_path / "b.npy"
+    assert cli("convert", png, "-o", a, "--downsample", "2", "--rays", "20000", "--seed", "1", "-q").code == 0
+    assert cli("convert", ref, "-o", b, "--rays", "20000", "--seed", "1", "-q").code == 0
+    sa, sb = read_sidecar(a), read_sidecar(b)
+    assert sa["options"]["scene-width"] == sb["options"]["scene-width"] == 3000
+    assert sa["spectral"]["lit_pixels"] == 16
+    # Same scene, same linear light (188 is 0.5 in linear sRGB to 0.3 %): the same power.
+    assert sa["spectral"]["expected_power_W"] == pytest.approx(sb["spectral"]["expected_power_W"], rel=0.01)
+    assert np.unique(read_rays(a).col).tolist() == [0, 1, 2, 3]
