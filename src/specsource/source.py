@@ -126,7 +126,8 @@ def convert(
     on_plan
         Called once with the :class:`ConvertPlan` before any ray is drawn.
     progress
-        Called with ``(rays_done, rays_total)`` as chunks are written.
+        Called with ``(work_done, work_total)`` as chunks are generated and written:
+        ``work_total`` is twice the ray count (each ray is generated, then written).
 
     Returns
     -------
@@ -190,8 +191,20 @@ def convert(
     description = (
         config.description or f"specsource {__version__} {config.mode}: {Path(img.path).name}"
     )
+    total_work = 2 * job.n_rays
+    done = 0
+
+    def generated(batches: Any) -> Any:
+        # The file-order shuffle sees every ray before it emits the first: count both phases.
+        nonlocal done
+        for batch, keys in batches:
+            done += len(batch)
+            if progress is not None:
+                progress(done, total_work)
+            yield batch, keys
+
     rays = shuffled(
-        job.rays(config.chunk_rays),
+        generated(job.rays(config.chunk_rays)),
         job.n_rays,
         seed=seed,
         frame=frame,
@@ -206,13 +219,12 @@ def convert(
             "data_reference": str(img.path),
             "additional_info": options_record,
         }
-    done = 0
     with open_writer(output, fmt, description=description, units=config.units, **extra) as writer:
         for batch in rays:
             writer.write(batch)
             done += len(batch)
             if progress is not None:
-                progress(done, job.n_rays)
+                progress(done, total_work)
     summary = writer.summary
     if job.finish is not None:
         job.finish()

@@ -167,3 +167,18 @@ def test_downsample_averages_in_linear_light_and_keeps_the_scene(cli, tmp_path):
     # Same scene, same linear light (188 is 0.5 in linear sRGB to 0.3 %): the same power.
     assert sa["spectral"]["expected_power_W"] == pytest.approx(sb["spectral"]["expected_power_W"], rel=0.01)
     assert np.unique(read_rays(a).col).tolist() == [0, 1, 2, 3]
+
+
+@pytest.mark.parametrize("mode", [{"mode": "rgb3"}, {}])
+def test_progress_covers_generation_and_writing(png, tmp_path, mode):
+    from specsource import convert
+
+    seen: list[tuple[int, int]] = []
+    result = convert(png, tmp_path / "p.npy", rays_per_pixel=7, seed=1, chunk_rays=100,
+                     progress=lambda done, total: seen.append((done, total)), **mode)  # fmt: skip
+    done = [d for d, _ in seen]
+    assert done == sorted(done) and len(seen) > 4
+    assert {t for _, t in seen} == {2 * result.n_rays}
+    assert seen[-1][0] == 2 * result.n_rays
+    # The first half is reported while rays are still being generated.
+    assert any(d < result.n_rays for d in done)

@@ -383,7 +383,7 @@ def run_convert(
             file=sys.stderr,
         )
 
-    with progress_bar("writing rays", enabled=not quiet) as progress:
+    with progress_bar("generating and writing rays", enabled=not quiet) as progress:
         result = convert(
             image, output, cfg, frame=frame, time_s=time_s, dry_run=dry_run, on_plan=on_plan, progress=progress
         )
