@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from functools import cache
 from pathlib import Path
 from types import ModuleType
 
@@ -61,17 +60,6 @@ def import_colour() -> ModuleType:
     return colour
 
 
-@cache
-def _cmf_table() -> tuple[np.ndarray, np.ndarray]:
-    colour = import_colour()
-    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
-    wl = np.asarray(cmfs.wavelengths, np.float64).copy()
-    values = np.asarray(cmfs.values, np.float64).copy()
-    wl.flags.writeable = False
-    values.flags.writeable = False
-    return wl, values
-
-
 def cmfs_at(wavelength_nm: np.ndarray) -> np.ndarray:
     """CIE 1931 2° colour-matching functions at each wavelength.
 
@@ -83,14 +71,12 @@ def cmfs_at(wavelength_nm: np.ndarray) -> np.ndarray:
     Returns
     -------
     (N, 3) ndarray of float64
-        ``x̄, ȳ, z̄`` (linear interpolation of the 1 nm table; 0 outside 360–830 nm).
+        ``x̄, ȳ, z̄`` (linear interpolation of the 1 nm table; 0 outside 360–830 nm), as
+        :func:`specsource.spectra._colorimetry.cmfs_at`.
     """
-    wl, values = _cmf_table()
-    lam = np.asarray(wavelength_nm, np.float64).reshape(-1)
-    out = np.empty((lam.size, 3))
-    for k in range(3):
-        out[:, k] = np.interp(lam, wl, values[:, k], left=0.0, right=0.0)
-    return out
+    from specsource.spectra._colorimetry import cmfs_at as shared
+
+    return shared(np.asarray(wavelength_nm, np.float64).reshape(-1))
 
 
 def auto_exposure_ev(xyz: np.ndarray) -> float:

@@ -50,9 +50,8 @@ from specsource.sampling.rng import Purpose
 
 __all__ = ["SpectralPlan", "iter_spectral_rays", "lhs"]
 
-#: Lumens per watt at 555 nm.
+#: Lumens per watt at 555 nm (the same constant as the spectra module's ``K_M_LM_PER_W``).
 K_M = 683.0
-_MM2_TO_M2 = 1e-6
 #: Wavelength step of the per-pixel tables (CDF, band integrals), nm.
 GRID_STEP_NM = 1.0
 #: Band mode: largest relative change of a band's flux the colour correction may make;
@@ -179,6 +178,8 @@ def iter_spectral_rays(
     batch : RayBatch
     keys : (N,) ndarray of float64
     """
+    from specsource.spectra._colorimetry import cmfs_at
+
     target.check_one_side_of(scene)
     ny, nx = plan.counts.shape
     grid = plan.grid_nm
@@ -187,7 +188,7 @@ def iter_spectral_rays(
     if bands is not None:
         integrate = bands.integration_matrix(grid)
         centres = bands.centres_nm
-        cmf_centres = _cmfs(centres)
+        cmf_centres = cmfs_at(centres)
 
     def generate(task: BlockTask) -> tuple[RayBatch, np.ndarray]:
         rows, cols = task.pixel_slice()
@@ -227,7 +228,7 @@ def iter_spectral_rays(
             xyz = plan.target_xyz[pixel]
             wl, flux = _banded(spectra @ integrate.T, xyz, cmf_centres, centres, group, reps, uw, g, plan)
         if plan.photometric:
-            flux = flux * (K_M * _cmfs(wl)[:, 1])
+            flux = flux * (K_M * cmfs_at(wl)[:, 1])
         batch = RayBatch(
             x_mm=y[0], y_mm=y[1], z_mm=y[2], l=d[0], m=d[1], n=d[2], flux=flux, wavelength_nm=wl, row=row, col=col
         )
@@ -312,18 +313,3 @@ def _banded(
     gmean_p = np.bincount(group, weights=g, minlength=w0.shape[0]) / reps
     per_ray = w[group, band] / gsum_pb[group, band] * g * gmean_p[group]
     return centres[band], per_ray * plan.pixel_area_m2
-
-
-_CMF_CACHE: dict[str, Any] = {}
-
-
-def _cmfs(wavelengths_nm: np.ndarray) -> np.ndarray:
-    """CIE 1931 2° x̄ȳz̄ at any wavelengths (linear interpolation of the 1 nm table)."""
-    if "table" not in _CMF_CACHE:
-        from specsource.spectra._colorimetry import colorimetry
-
-        cm = colorimetry("sRGB")
-        _CMF_CACHE["table"] = (np.asarray(cm.wavelengths_nm, np.float64), np.asarray(cm.cmfs, np.float64))
-    grid, table = _CMF_CACHE["table"]
-    wl = np.asarray(wavelengths_nm, np.float64)
-    return np.stack([np.interp(wl, grid, table[:, i], left=0.0, right=0.0) for i in range(3)], axis=-1)

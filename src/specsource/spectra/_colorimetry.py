@@ -49,6 +49,7 @@ __all__ = [
     "SPECTRAL_COLOURSPACES",
     "WAVELENGTH_DOMAIN_NM",
     "Colorimetry",
+    "cmfs_at",
     "colorimetry",
     "delta_E_2000",
     "illuminant_spd",
@@ -210,6 +211,27 @@ def _cmfs_1nm() -> np.ndarray:
 
 
 @cache
+@cache
+def _cmf_table() -> tuple[np.ndarray, np.ndarray]:
+    colour = import_colour()
+    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
+    wl = np.array(cmfs.wavelengths, np.float64)
+    values = np.array(cmfs.values, np.float64)
+    wl.flags.writeable = False
+    values.flags.writeable = False
+    return wl, values
+
+
+def cmfs_at(wavelengths_nm: Any) -> np.ndarray:
+    """CIE 1931 2° ``x̄, ȳ, z̄`` at any wavelengths, ``(..., 3)``.
+
+    Linear interpolation of colour-science's 1 nm table (360–830 nm), 0 outside it.
+    """
+    wl, values = _cmf_table()
+    lam = np.asarray(wavelengths_nm, np.float64)
+    return np.stack([np.interp(lam, wl, values[:, k], left=0.0, right=0.0) for k in range(3)], axis=-1)
+
+
 def _illuminant_1nm_raw(name: str) -> np.ndarray:
     """Illuminant ``name`` at 1 nm over 360–830 nm, unnormalised."""
     colour = import_colour()
