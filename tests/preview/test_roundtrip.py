@@ -25,7 +25,7 @@ import pytest
 from previewkit import BAND_CHANNEL, asymmetric_image, rgb3_expected_flux, write_png
 
 from specsource import convert
-from specsource.config import MODES, SceneSpec
+from specsource.config import SceneSpec
 from specsource.geometry import Target
 from specsource.preview import render
 
@@ -161,8 +161,7 @@ def _spectral_rms(tmp_path, png, rays_per_pixel, options):
         seed=1,
         **options,
     )
-    if set(np.unique(read_rays(out).wavelength_nm).tolist()) <= {464.0, 549.0, 611.0}:
-        pytest.skip("convert(mode='spectral') does not write spectral rays yet")
+    assert not set(np.unique(read_rays(out).wavelength_nm).tolist()) <= {464.0, 549.0, 611.0}
     result = render(out, "ideal", focal_length_mm=FOCAL_MM, grid="source")
     code = asymmetric_image(W_PX, H_PX) / 255.0
     linear = np.where(code <= 0.04045, code / 12.92, ((code + 0.055) / 1.055) ** 2.4)
@@ -178,7 +177,6 @@ def _spectral_rms(tmp_path, png, rays_per_pixel, options):
     return float(np.sqrt(np.mean(rel**2)))
 
 
-@pytest.mark.skipif("spectral" not in MODES, reason="the spectral mode is not built yet")
 @pytest.mark.parametrize(
     ("options", "rms_200"), [({"bands": 31}, 0.005), ({"continuous": True}, 0.015)]
 )

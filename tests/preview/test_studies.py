@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from specsource.config import MODES
 from specsource.errors import OptionError
 from specsource.preview.studies import (
     FilterSpec,
@@ -32,10 +31,8 @@ def slit(tmp_path_factory):
 
 def test_slit_sources_make_what_this_specsource_can(slit):
     _, made, skipped = slit
-    assert "rgb3" in made and made["rgb3"].is_file()
-    assert set(made) | set(skipped) == {"rgb3", "bands8", "bands31", "continuous"}
-    if "spectral" not in MODES:
-        assert all("spectral" in why for why in skipped.values())
+    assert set(made) == {"rgb3", "bands8", "bands31", "continuous"} and not skipped
+    assert all(path.is_file() for path in made.values())
 
 
 def test_chromatic_ideal_lens_study_runs_without_optiland(slit, tmp_path):
@@ -77,11 +74,8 @@ def _spectral(made):
     from specsource.formats import read_rays
 
     needed = ("rgb3", "bands8", "bands31", "continuous")
-    if (
-        not all(k in made for k in needed)
-        or len(np.unique(read_rays(made["continuous"]).wavelength_nm)) < 100
-    ):
-        pytest.skip("the spectral mode does not write spectral sources yet")
+    assert all(k in made for k in needed)
+    assert len(np.unique(read_rays(made["continuous"]).wavelength_nm)) >= 100  # a spectrum
     return [made[k] for k in needed], list(needed)
 
 
