@@ -25,18 +25,18 @@ HAS_OPTILAND = importlib.util.find_spec("optiland") is not None
 @pytest.fixture(scope="module")
 def slit(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
-    made, skipped = slit_sources(out, rays_per_pixel=400)
-    return out, made, skipped
+    made = slit_sources(out, rays_per_pixel=400)
+    return out, made
 
 
 def test_slit_sources_make_what_this_specsource_can(slit):
-    _, made, skipped = slit
-    assert set(made) == {"rgb3", "bands8", "bands31", "continuous"} and not skipped
+    _, made = slit
+    assert set(made) == {"rgb3", "bands8", "bands31", "continuous"}
     assert all(path.is_file() for path in made.values())
 
 
 def test_chromatic_ideal_lens_study_runs_without_optiland(slit, tmp_path):
-    _, made, _ = slit
+    _, made = slit
     report = dispersion_study(
         [made["rgb3"]], tmp_path, labels=["rgb3"], systems=("ideal-chromatic",)
     )
@@ -51,7 +51,7 @@ def test_chromatic_ideal_lens_study_runs_without_optiland(slit, tmp_path):
 
 @pytest.mark.skipif(not HAS_OPTILAND, reason="optiland (the verify extra) is not installed")
 def test_prism_turns_a_white_slit_into_three_spots(slit, tmp_path):
-    _, made, _ = slit
+    _, made = slit
     report = dispersion_study(
         [made["rgb3"]],
         tmp_path,
@@ -128,7 +128,7 @@ def test_filters():
 
 
 def test_study_options_are_checked(slit, tmp_path):
-    _, made, _ = slit
+    _, made = slit
     with pytest.raises(OptionError, match="--systems"):
         dispersion_study([made["rgb3"]], tmp_path, systems=("mirror",))
     with pytest.raises(OptionError, match="--label"):

@@ -267,11 +267,10 @@ def study_dispersion_command(
 
     files = list(rayfiles or [])
     labels = list(label) if label else None
-    skipped: dict[str, str] = {}
     if slit:
         if files:
             raise OptionError("--slit", "makes its own sources; give no ray files with it")
-        made, skipped = slit_sources(output_dir, rays_per_pixel=rays_per_pixel)
+        made = slit_sources(output_dir, rays_per_pixel=rays_per_pixel)
         files, labels = list(made.values()), list(made)
     if not files:
         raise OptionError("RAYFILES", "expected ray files of one scene, or --slit")
@@ -284,14 +283,10 @@ def study_dispersion_command(
         filter_spec=filter_spec,
         reference=reference,
     )
-    if skipped:
-        report["sources_not_made"] = skipped
     if json_output:
         print_json(report)
     else:
         print(format_study(report))
-        for name, why in skipped.items():
-            print(f"not made: {name} ({why})")
 
 
 def register(app: typer.Typer) -> None:

@@ -82,7 +82,7 @@ def slit_sources(
     rays_per_pixel: int = 2000,
     variants: Sequence[str] = tuple(SOURCE_VARIANTS),
     seed: int = 1,
-) -> tuple[dict[str, Path], dict[str, str]]:
+) -> dict[str, Path]:
     """Write the slit scene and convert it into each source variant.
 
     Parameters
@@ -98,13 +98,9 @@ def slit_sources(
 
     Returns
     -------
-    made : dict
+    dict
         Variant → ray file.
-    skipped : dict
-        Variant → why it could not be made (e.g. the spectral mode is not available yet).
     """
-    from specsource.config import MODES
-    from specsource.errors import SpecsourceError
     from specsource.preview.colour import write_png
     from specsource.source import convert
 
@@ -112,27 +108,18 @@ def slit_sources(
     out.mkdir(parents=True, exist_ok=True)
     png = write_png(out / "slit.png", slit_image())
     made: dict[str, Path] = {}
-    skipped: dict[str, str] = {}
     for name in variants:
-        options = SOURCE_VARIANTS[name]
-        if options["mode"] not in MODES:
-            skipped[name] = f"mode {options['mode']!r} is not available in this specsource"
-            continue
-        try:
-            path = out / f"slit-{name}.npy"
-            convert(
-                png,
-                path,
-                scene_width=SLIT_SCENE_WIDTH_MM,
-                rays_per_pixel=rays_per_pixel,
-                seed=seed,
-                **options,
-            )
-        except SpecsourceError as exc:
-            skipped[name] = str(exc)
-            continue
+        path = out / f"slit-{name}.npy"
+        convert(
+            png,
+            path,
+            scene_width=SLIT_SCENE_WIDTH_MM,
+            rays_per_pixel=rays_per_pixel,
+            seed=seed,
+            **SOURCE_VARIANTS[name],
+        )
         made[name] = path
-    return made, skipped
+    return made
 
 
 # --------------------------------------------------------------------------- filters
