@@ -1,0 +1,108 @@
+"""Byte identity across refactors: fixed-seed outputs of every writing command, as sha256.
+
+The hashes were taken before the staged-pipeline refactor (issue 10); a change that alters
+any of them changes what users get for a fixed seed and must say so in docs/changelog.md.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import pytest
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "data" / "examples"
+
+#: name → (arguments after ``convert IMAGE -o OUT``, output suffix)
+CONVERT_CASES: dict[str, tuple[list[str], str]] = {
+    "rgb3-tracepro": (["--config", str(EXAMPLE / "manual_example.toml")], ".txt"),
+    "rgb3-zemax": (["--mode", "rgb3", "--rays-per-pixel", "2", "--seed", "3"], ".sdf"),
+    "rgb3-npy": (
+        ["--mode", "rgb3", "--rays-per-pixel", "2", "--seed", "3", "--crop", "10,5,60,40"],
+        ".npy",
+    ),
+    "spectral-continuous-zemax": (["--rays", "20000", "--seed", "4"], ".sdf"),
+    "spectral-bands-tm25": (["--rays", "20000", "--bands", "8", "--seed", "5"], ".tm25ray"),
+    "spectral-auto-lighttools": (
+        ["--rays", "20000", "--bands", "auto", "--seed", "6", "--sampler", "random"],
+        ".ray",
+    ),
+    "spectral-reflectance-npy": (
+        [
+            "--rays-per-pixel",
+            "2",
+            "--seed",
+            "7",
+            "--interpretation",
+            "reflectance",
+            "--illuminant",
+            "A",
+            "--method",
+            "smits1999",
+            "--downsample",
+            "2",
+        ],
+        ".npy",
+    ),
+    "spectral-photometric-tracepro": (
+        ["--rays", "5000", "--seed", "8", "--units", "photometric", "--method", "mallett2019"],
+        ".txt",
+    ),
+    "spectral-otsu-rect-zemax": (
+        [
+            "--rays",
+            "5000",
+            "--seed",
+            "9",
+            "--method",
+            "otsu2018",
+            "--interpretation",
+            "reflectance",
+            "--target",
+            "rectangle",
+            "--target-width",
+            "40",
+            "--target-height",
+            "30",
+            "--bands",
+            "3",
+        ],
+        ".sdf",
+    ),
+}
+
+GOLDEN: dict[str, str] = {
+    "rgb3-npy": "7e72f960adb66db3d659468e3f3124f504e9855fa985aa3839592f2272066e79",
+    "rgb3-tracepro": "f1fab4b5042a37ab5047858154b796466785ebd76c72e6781c3a1a2f3446f8f7",
+    "rgb3-zemax": "2a97ba34d783ff851c4d026a25274d26f19b0e3f88105585579d7e812973f577",
+    "spectra-exr": "e91eacc187ad4ee0be43f51968e20eb34923dad3e03a4333c32e5de618a46665",
+    "spectral-auto-lighttools": "5c3ef98ddfd07295f2a26793ae5e09cac93943ae9b2f416eefd8caa7d3bc0ea5",
+    "spectral-bands-tm25": "16d11092ef8f96505dc58d06e5be6e997f0066bfa41ba543fd407b34e07b6c73",
+    "spectral-continuous-zemax": "ce31e05d35daa12b15954c536ddc4e7d27414554a516147fe11d233ea992e4a7",
+    "spectral-otsu-rect-zemax": "029dc20f144c30f19cfaa0638c7986ed3291c1575d73da24154c86b929159c5e",
+    "spectral-photometric-tracepro": "e0f4f5e1ec928c1d8bb827bc2cf461731c05bb38118a6f55a4e6773b35a9389c",
+    "spectral-reflectance-npy": "f0ed15caa94f08f12c4b096aa66481ac18a0ed7ba44711e2af4f7f14ff887794",
+}
+
+
+def _sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.mark.parametrize("name", sorted(CONVERT_CASES))
+def test_convert_bytes_unchanged(name, cli, tmp_path, monkeypatch):
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+    monkeypatch.chdir(EXAMPLE.parents[1])  # TM-25 records the image path as given
+    example_png = "data/examples/colorchecker.png"
+    args, suffix = CONVERT_CASES[name]
+    out = tmp_path / f"out{suffix}"
+    r = cli("convert", example_png, "-o", out, "-q", *args)
+    assert r.code == 0, r.err
+    assert _sha(out) == GOLDEN[name]
+
+
+def test_spectral_exr_bytes_unchanged(cli, tmp_path, example_png):
+    out = tmp_path / "cube.exr"
+    r = cli("spectra", example_png, "--exr", out, "--step", "10", "-q")
+    assert r.code == 0, r.err
+    assert _sha(out) == GOLDEN["spectra-exr"]
