@@ -91,12 +91,42 @@ def test_to_dict_round_trips_through_build_config():
 
 
 def test_spectral_defaults():
-    sp = build_config({}).spectral
-    assert build_config({}).mode == "spectral"
-    assert sp.bands is None and sp.mean_rays_per_pixel == 10
-    assert (sp.method, sp.interpretation, sp.sampler) == ("jakob2019", "emission", "stratified")
-    assert sp.wavelength_range_nm == (380, 780)
-    assert build_config({"rays": 1000}).spectral.mean_rays_per_pixel is None
+    cfg = build_config({})
+    assert cfg.mode == "spectral"
+    assert cfg.wavelengths.bands is None and cfg.budget.mean_rays_per_pixel == 10
+    assert (cfg.upsampling.method, cfg.upsampling.interpretation, cfg.sampling.sampler) == (
+        "jakob2019",
+        "emission",
+        "stratified",
+    )
+    assert cfg.wavelengths.range_nm == (380, 780)
+    assert (cfg.colour.working_space, cfg.colour.nan, cfg.colour.gamut) == ("sRGB", "error", "clip")
+    assert (cfg.image.layer, cfg.image.crop, cfg.image.downsample) == (None, None, 1)
+
+
+def test_each_stage_gets_only_its_own_options():
+    """The config is one group per stage; each group holds exactly the options of that stage."""
+    import dataclasses
+
+    from specsource.config import OPTIONS
+
+    cfg = build_config({})
+    for opt in OPTIONS:
+        if opt.group in ("top", "scene", "target") or opt.name == "continuous":
+            continue
+        group = getattr(cfg, opt.group)
+        assert opt.attr in {f.name for f in dataclasses.fields(group)}, opt
+    fields = {
+        g: {f.name for f in dataclasses.fields(getattr(cfg, g))}
+        for g in ("image", "colour", "upsampling", "budget", "wavelengths", "sampling")
+    }
+    assert fields["colour"] == {"colourspace", "working_space", "nan", "gamut", "white_luminance", "exposure"}
+    assert fields["upsampling"] == {"method", "refine", "interpretation", "illuminant"}
+    assert fields["budget"] == {"rays_per_pixel", "rays", "min_rays_per_pixel"}
+    assert fields["wavelengths"] == {"bands", "tolerance", "range_nm"}
+    assert fields["sampling"] == {"sampler"}
+    assert fields["image"] == {"layer", "crop", "downsample"}
+    assert build_config({"rays": 1000}).budget.mean_rays_per_pixel is None
 
 
 @pytest.mark.parametrize(

@@ -106,3 +106,57 @@ def test_spectral_exr_bytes_unchanged(cli, tmp_path, example_png):
     r = cli("spectra", example_png, "--exr", out, "--step", "10", "-q")
     assert r.code == 0, r.err
     assert _sha(out) == GOLDEN["spectra-exr"]
+
+
+def test_plan_then_write_equals_convert(tmp_path, monkeypatch):
+    """``specsource.plan(...).write(out)`` is ``convert``: same bytes, same record."""
+    import json
+
+    import specsource
+
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+    monkeypatch.chdir(EXAMPLE.parents[1])
+    image = "data/examples/colorchecker.png"
+    job = specsource.plan(image, rays=20000, bands=8, seed=5)
+    assert job.n_rays == 20000
+    assert job.estimate("tm25").estimated_bytes == 20000 * 32
+    stages = set(job.timings)
+    assert {"decode", "linearise", "region", "upsample", "allocate"} <= stages
+    assert job.model is not None and job.linear is not None
+    a = job.write(tmp_path / "a.tm25ray")
+    b = specsource.convert(image, tmp_path / "b.tm25ray", rays=20000, bands=8, seed=5)
+    assert _sha(tmp_path / "a.tm25ray") == _sha(tmp_path / "b.tm25ray") == GOLDEN["spectral-bands-tm25"]
+    assert (a.n_rays, a.total_flux) == (b.n_rays, b.total_flux)
+    ra, rb = (json.loads(p.read_text()) for p in (a.sidecar, b.sidecar))
+    for r in (ra, rb):
+        r.pop("created")
+        r.pop("file")
+    assert ra == rb
+
+
+def test_job_rays_any_range_is_that_slice_of_the_file(tmp_path):
+    import numpy as np
+
+    import specsource
+
+    job = specsource.plan(EXAMPLE / "colorchecker.png", rays=3000, seed=2, chunk_rays=500)
+    whole = np.concatenate([b.to_records() for b in job.rays()])
+    assert len(whole) == job.n_rays == 3000
+    part = np.concatenate([b.to_records() for b in job.rays(1234, 2345)])
+    assert part.tobytes() == whole[1234:2345].tobytes()
+    result = job.write(tmp_path / "x.npy")
+    written = np.load(tmp_path / "x.npy")
+    for name in ("x_mm", "y_mm", "z_mm", "flux", "wavelength_nm", "row", "col"):
+        assert np.array_equal(written[name], whole[name]), name
+    for name in ("l", "m", "n"):  # the writer renormalises directions in float32
+        np.testing.assert_allclose(written[name], whole[name], atol=2e-7)
+    assert result.n_rays == 3000
+
+
+def test_rgb3_job_has_no_spectral_stages():
+    import specsource
+
+    job = specsource.plan(EXAMPLE / "colorchecker.png", config=None, mode="rgb3", rays_per_pixel=1)
+    assert job.linear is None and job.model is None
+    assert job.n_rays == sum(job.rays_per_wavelength.values()) > 0
+    assert job.wavelengths_nm == [464.0, 549.0, 611.0]

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from specsource.config import Rgb3Options
 from specsource.geometry import Scene, Target
 from specsource.rays import RayBatch
+from specsource.sampling.options import Rgb3Options
 from specsource.sampling.rgb3 import iter_rgb3_rays, luminance, plan_rgb3, rays_per_channel
 
 

@@ -13,6 +13,15 @@ from specsource.geometry import Scene, Target
 from specsource.rays import RayBatch
 from specsource.sampling.spectral import iter_spectral_rays, lhs
 from specsource.sampling.spectral_plan import plan_spectral
+from specsource.spectra.image_model import upsample_image
+
+
+def plan_image(rgb, mask, *, working_space, white_luminance_cd_m2, scene, target, config, photometric):
+    """Upsample (the job's stage 3) and allocate (stage 4), as :class:`specsource.job.Job` does."""
+    pixels = upsample_image(rgb, mask, working_space=working_space,
+                            white_luminance_cd_m2=white_luminance_cd_m2, options=config.upsampling)  # fmt: skip
+    return plan_spectral(pixels, scene=scene, target=target, budget=config.budget,
+                         wavelengths=config.wavelengths, sampling=config.sampling, photometric=photometric)  # fmt: skip
 
 
 def cie_1931(wavelengths_nm: np.ndarray) -> np.ndarray:
@@ -29,9 +38,9 @@ def generate(rgb, *, scene, target, options, working_space="sRGB", white=100.0, 
     rgb = np.asarray(rgb, np.float64)
     mask = (rgb.max(axis=2) > 0) if mask is None else mask
     cfg = build_config(options)
-    plan, info = plan_spectral(
+    plan, info = plan_image(
         rgb, mask, working_space=working_space, white_luminance_cd_m2=white, scene=scene, target=target,
-        options=cfg.spectral, photometric=photometric,
+        config=cfg, photometric=photometric,
     )  # fmt: skip
     batches = iter_spectral_rays(plan, scene, target, seed=seed, chunk_rays=chunk_rays)
     return plan, info, RayBatch.concatenate(b for b, _ in batches)
@@ -270,8 +279,8 @@ def test_output_does_not_depend_on_chunking_or_threads():
     rgb = np.random.default_rng(2).uniform(0, 1, (70, 66, 3))
     rgb[10:20] = 0
     cfg = build_config({"rays-per-pixel": 3, "bands": 8})
-    plan, _ = plan_spectral(rgb, rgb.max(axis=2) > 0, working_space="sRGB", white_luminance_cd_m2=100,
-                            scene=SCENE, target=TARGET, options=cfg.spectral, photometric=False)  # fmt: skip
+    plan, _ = plan_image(rgb, rgb.max(axis=2) > 0, working_space="sRGB", white_luminance_cd_m2=100,
+                         scene=SCENE, target=TARGET, config=cfg, photometric=False)  # fmt: skip
 
     def run(chunk: int, workers: int) -> bytes:
         parts = iter_spectral_rays(plan, SCENE, TARGET, seed=5, chunk_rays=chunk, workers=workers)
@@ -320,8 +329,8 @@ def test_chunks_of_one_block_seven_blocks_or_the_whole_image_give_the_same_rays(
     """Chunk sizes in blocks (64 x 64 pixels): one block's rays, seven blocks' rays, everything."""
     rgb = np.random.default_rng(4).uniform(0, 1, (130, 260, 3))  # 3 x 5 blocks
     cfg = build_config({"rays-per-pixel": 2, **({"bands": bands} if bands else {})})
-    plan, _ = plan_spectral(rgb, rgb.max(axis=2) > 0, working_space="sRGB", white_luminance_cd_m2=100,
-                            scene=SCENE, target=TARGET, options=cfg.spectral, photometric=False)  # fmt: skip
+    plan, _ = plan_image(rgb, rgb.max(axis=2) > 0, working_space="sRGB", white_luminance_cd_m2=100,
+                         scene=SCENE, target=TARGET, config=cfg, photometric=False)  # fmt: skip
     one_block = int(plan.counts[:64, :64].sum())
 
     def run(chunk: int) -> bytes:

@@ -9,12 +9,11 @@ row).  Its own process, so that its peak resident memory is its own (as in
 2. **convert** — :func:`specsource.convert` of the scene (best of ``repeat``): ``seconds``,
    ``rays_per_s``, ``file_mb``; ``peak_mb`` is the process's peak resident memory
    right after (imports included: compare with the import-only baseline);
-3. **stages** — the same job run through the pieces ``convert`` runs, timed one by one:
-   ``decode_s`` (:func:`~specsource.imaging.decode.read_image`), ``upsample_s``
-   (:func:`~specsource.colourspace.linearise` and
-   :func:`~specsource.sampling.spectral_plan.plan_spectral`: upsampling, pixel power, ray
-   budget, bands; in rgb3 the manual's count rule), ``generate_s`` (time spent inside the
-   ray generator) and ``write_s`` (the file-order shuffle and the writer);
+3. **stages** — the same job run as a :class:`specsource.job.Job`, whose stages time
+   themselves: ``decode_s`` (``job.image``), ``upsample_s`` (``job.linear``, ``job.region``,
+   ``job.model`` and ``job.allocation``: linearisation, upsampling, pixel power, ray budget,
+   bands; in rgb3 the manual's count rule), ``generate_s`` (time spent inside the ray
+   generator) and ``write_s`` (the file-order shuffle and the writer);
 4. **accuracy** — the converted file rendered through the ideal lens on the source grid
    (:func:`specsource.preview.render`) and compared with the references of
    :mod:`specsource.bench.reference`.
@@ -27,31 +26,12 @@ import math
 import resource
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 __all__ = ["accuracy", "run_case", "staged_run"]
-
-
-class _Timed:
-    """An iterator that adds up the time spent producing each item."""
-
-    def __init__(self, it: Iterator[Any]) -> None:
-        self._it = it
-        self.seconds = 0.0
-
-    def __iter__(self) -> _Timed:
-        return self
-
-    def __next__(self) -> Any:
-        t = time.perf_counter()
-        try:
-            return next(self._it)
-        finally:
-            self.seconds += time.perf_counter() - t
 
 
 def _config(setting: Any, geometry: dict[str, Any], seed: int, **extra: Any) -> Any:
@@ -63,7 +43,7 @@ def _config(setting: Any, geometry: dict[str, Any], seed: int, **extra: Any) -> 
 def staged_run(
     setting: Any, image: Path, out: Path, *, seed: int, geometry: dict[str, Any]
 ) -> tuple[dict[str, float], Any, Any]:
-    """The conversion through the pieces :func:`specsource.convert` runs, timed by stage.
+    """The conversion as a :class:`specsource.job.Job`, timed by stage.
 
     Returns
     -------
@@ -74,60 +54,21 @@ def staged_run(
     image
         The decoded :class:`~specsource.imaging.image.Image`.
     """
-    from specsource.colourspace import linearise
-    from specsource.formats import open_writer
-    from specsource.imaging.decode import read_image
-    from specsource.sampling.order import shuffled
-    from specsource.sampling.rgb3 import iter_rgb3_rays, plan_rgb3
-    from specsource.sampling.spectral import iter_spectral_rays
-    from specsource.sampling.spectral_plan import plan_spectral
+    from specsource.job import Job
 
     cfg = _config(setting, geometry, seed)
-    t0 = time.perf_counter()
-    img = read_image(image)
-    t1 = time.perf_counter()
-    scene = cfg.scene.resolve(img.width, img.height)
-    cfg.target.check_one_side_of(scene)
-    if cfg.mode == "rgb3":
-        plan: Any = plan_rgb3(img.code_values_8bit(), img.alpha(), cfg.rgb3)
-        gen = iter_rgb3_rays(
-            plan, scene, cfg.target, cfg.rgb3, seed=seed, chunk_rays=cfg.chunk_rays
-        )
-    else:
-        sp = cfg.spectral
-        lin = linearise(
-            img,
-            colourspace=sp.colourspace,
-            working_space=sp.working_space,
-            nan=sp.nan,
-            gamut=sp.gamut,
-            white_luminance=sp.white_luminance,
-            exposure_ev=sp.exposure,
-        )
-        plan, _ = plan_spectral(
-            np.asarray(lin.rgb),
-            np.asarray(lin.mask),
-            working_space=lin.working_space,
-            white_luminance_cd_m2=lin.white_luminance_cd_m2,
-            scene=scene,
-            target=cfg.target,
-            options=sp,
-            photometric=False,
-        )
-        gen = iter_spectral_rays(plan, scene, cfg.target, seed=seed, chunk_rays=cfg.chunk_rays)
-    t2 = time.perf_counter()
-    timed = _Timed(iter(gen))
-    rays = shuffled(timed, plan.n_rays, seed=seed, chunk_rays=cfg.chunk_rays, temp_dir=out.parent)
-    with open_writer(out, cfg.format, description="specsource bench") as writer:
-        for batch in rays:
-            writer.write(batch)
-    t3 = time.perf_counter()
+    job = Job(image, cfg)
+    job.allocation  # noqa: B018 - the planning stages, timed by the job
+    job.write(out)
+    t = job.timings
     stages = {
-        "decode_s": t1 - t0,
-        "upsample_s": t2 - t1,
-        "generate_s": timed.seconds,
-        "write_s": (t3 - t2) - timed.seconds,
+        "decode_s": t["decode"],
+        "upsample_s": t.get("linearise", 0.0) + t["region"] + t.get("upsample", 0.0) + t["allocate"],
+        "generate_s": t["generate"],
+        "write_s": t["write"],
     }
+    plan = job.allocation
+    img = job.image
     return stages, plan, img
 
 

@@ -235,7 +235,7 @@ def run_spectra(
         Upsampling methods (default ``["jakob2019"]``; one only with ``exr``).
     refine, interpretation, illuminant, wavelength_range, colourspace, working_space, nan, \
 gamut, white_luminance, exposure, layer
-        As for ``convert`` (:class:`~specsource.config.SpectralOptions`); ``None``
+        As for ``convert`` (:func:`specsource.config.build_config`); ``None``
         means the default.
     step_nm
         Wavelength spacing (default 5 nm).
@@ -260,11 +260,10 @@ gamut, white_luminance, exposure, layer
     import numpy as np
 
     from specsource.cli._common import print_json
-    from specsource.colourspace import linearise
     from specsource.colourspace.spaces import working_space as working_space_named
-    from specsource.config import SpectralOptions
+    from specsource.config import build_config
     from specsource.errors import OptionError
-    from specsource.imaging.decode import read_image
+    from specsource.job import Job
     from specsource.spectra import UPSAMPLE_METHODS, upsample_coefficients
     from specsource.spectra._colorimetry import resolve_colourspace
 
@@ -276,22 +275,23 @@ gamut, white_luminance, exposure, layer
             upsample_coefficients(np.zeros((1, 3)), name)  # the dispatcher's message
         if key not in names:
             names.append(key)
-    options: dict[str, Any] = {
-        "method": names[0],
-        "refine": 0 if refine is None else refine,
-        "interpretation": "emission" if interpretation is None else interpretation,
-        "illuminant": illuminant,
-        "colourspace": colourspace,
-        "working_space": "sRGB" if working_space is None else working_space,
-        "nan": "error" if nan is None else nan,
-        "gamut": "clip" if gamut is None else gamut,
-        "white_luminance": white_luminance,
-        "exposure": 0.0 if exposure is None else exposure,
-        "layer": layer,
-    }
-    if wavelength_range is not None:
-        options["wavelength_range_nm"] = wavelength_range
-    sp = SpectralOptions(**options)  # convert's checks and messages
+    cfg = build_config(  # convert's checks and messages
+        {
+            "method": names[0],
+            "refine": refine,
+            "interpretation": interpretation,
+            "illuminant": illuminant,
+            "colourspace": colourspace,
+            "working-space": working_space,
+            "nan": nan,
+            "gamut": gamut,
+            "white-luminance": white_luminance,
+            "exposure": exposure,
+            "layer": layer,
+            "wavelength-range": wavelength_range,
+        }
+    )
+    up, colour = cfg.upsampling, cfg.colour
     if (output is None) == (exr is None):
         raise OptionError(
             "--output",
@@ -312,12 +312,12 @@ gamut, white_luminance, exposure, layer
         raise OptionError(
             "--method", f"--exr takes one method, got {len(names)} ({', '.join(names)})"
         )
-    wl = wavelength_grid(sp.wavelength_range_nm, 5.0 if step_nm is None else float(step_nm))
+    wl = wavelength_grid(cfg.wavelengths.range_nm, 5.0 if step_nm is None else float(step_nm))
     refining = [n for n in names if "refine" in UPSAMPLE_METHODS[n].options]
-    if sp.refine and not refining:
+    if up.refine and not refining:
         raise OptionError("--refine", f"applies to jakob2019 only, not {', '.join(names)}")
 
-    working = working_space_named(sp.working_space).name
+    working = working_space_named(colour.working_space).name
     try:
         space = resolve_colourspace(working)
     except OptionError:
@@ -327,11 +327,11 @@ gamut, white_luminance, exposure, layer
         ) from None
     for n in names:
         spec = UPSAMPLE_METHODS[n]
-        if sp.interpretation not in spec.modes:
+        if up.interpretation not in spec.modes:
             raise OptionError(
                 "--method",
                 f"{n} takes --interpretation {' or '.join(spec.modes)} only, not "
-                f"{sp.interpretation}",
+                f"{up.interpretation}",
             )
         if space not in spec.colourspaces:
             raise OptionError(
@@ -340,26 +340,18 @@ gamut, white_luminance, exposure, layer
             )
 
     # -- the image, as convert's spectral mode sees it ------------------------------------
-    img = read_image(image, frame=frame, time_s=time_s)
-    lin = linearise(
-        img,
-        colourspace=sp.colourspace,
-        working_space=sp.working_space,
-        nan=sp.nan,
-        gamut=sp.gamut,
-        white_luminance=sp.white_luminance,
-        exposure_ev=sp.exposure,
-        layer=sp.layer,
-    )
+    job = Job(image, cfg, frame=frame, time_s=time_s)
+    img, lin = job.image, job.linear
+    assert lin is not None
     rgb = np.where(np.asarray(lin.mask)[..., None], np.asarray(lin.rgb, np.float64), 0.0)
     notes = list(lin.warnings)
     ill = None
-    if sp.interpretation == "reflectance":
+    if up.interpretation == "reflectance":
         over = int(np.count_nonzero((rgb > 1.0).any(axis=-1)))
         if over:
             notes.append(f"{over} pixels above 1 were clipped for --interpretation reflectance")
         rgb = np.minimum(rgb, 1.0)
-        ill = sp.illuminant or "D65"
+        ill = up.illuminant or "D65"
     h, w = rgb.shape[:2]
     for x, y in picked:
         if not (0 <= x < w and 0 <= y < h):
@@ -369,7 +361,7 @@ gamut, white_luminance, exposure, layer
             )
     common = {"illuminant": ill, "white_luminance_cd_m2": lin.white_luminance_cd_m2}
     per_method = {
-        n: {**common, **({"refine": sp.refine} if sp.refine and n in refining else {})}
+        n: {**common, **({"refine": up.refine} if up.refine and n in refining else {})}
         for n in names
     }
 
@@ -382,7 +374,7 @@ gamut, white_luminance, exposure, layer
             pixel_rgb if picked else np.zeros((1, 3)),
             n,
             colourspace=space,
-            mode=sp.interpretation,
+            mode=up.interpretation,
             **per_method[n],
         )
         if picked:
@@ -400,11 +392,11 @@ gamut, white_luminance, exposure, layer
             output,
             methods=names,
             colourspace=space,
-            mode=sp.interpretation,
+            mode=up.interpretation,
             wavelengths_nm=wl,
             method_options=per_method,
             ylabel="spectral radiance, W/(m²·sr·nm)",  # the plot's font has no ⁻¹
-            title=f"{', '.join(names)} - {sp.interpretation}"
+            title=f"{', '.join(names)} - {up.interpretation}"
             + ("" if ill is None else f" under {ill}")
             + f", {space}",
         )
@@ -418,7 +410,7 @@ gamut, white_luminance, exposure, layer
             exr,
             method=names[0],
             colourspace=space,
-            mode=sp.interpretation,
+            mode=up.interpretation,
             wavelengths_nm=wl,
             **per_method[names[0]],
         )
@@ -441,10 +433,10 @@ gamut, white_luminance, exposure, layer
         "working_space": space,
         "white_luminance_cd_m2": lin.white_luminance_cd_m2,
         "exposure_ev": lin.exposure_ev,
-        "interpretation": sp.interpretation,
+        "interpretation": up.interpretation,
         "illuminant": ill,
         "methods": names,
-        "refine": sp.refine,
+        "refine": up.refine,
         "units": UNITS,
         "wavelengths_nm": wl.tolist(),
         "pixels": [
@@ -471,7 +463,7 @@ gamut, white_luminance, exposure, layer
             if len(wl) > 1
             else f"{wl[0]:g} nm"
         )
-        what = f"{', '.join(names)} ({sp.interpretation}, {space})"
+        what = f"{', '.join(names)} ({up.interpretation}, {space})"
         if output is not None:
             print(f"wrote {output}: {len(picked)} pixel(s), {what}, {grid}")
         else:

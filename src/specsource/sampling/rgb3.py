@@ -22,11 +22,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from specsource.config import Rgb3Options
 from specsource.geometry import Scene, Target
 from specsource.parallel.threads import ordered_map
 from specsource.rays import RayBatch
 from specsource.sampling.blocks import BlockTask, block_tasks
+from specsource.sampling.options import Rgb3Options
 from specsource.sampling.rng import Purpose
 
 __all__ = ["Rgb3Plan", "iter_rgb3_rays", "luminance", "plan_rgb3", "rays_per_channel"]

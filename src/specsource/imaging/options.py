@@ -1,0 +1,50 @@
+"""Options of the image stage: which layer is decoded, which pixels are kept."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from specsource._validate import number
+from specsource.errors import OptionError
+
+__all__ = ["ImageOptions"]
+
+
+def _crop(value: Any) -> tuple[int, int, int, int]:
+    parts = (
+        [p for p in value.replace(" ", ",").split(",") if p]
+        if isinstance(value, str)
+        else list(value)
+    )
+    if len(parts) != 4:
+        raise OptionError("--crop", f"expected X,Y,W,H in pixels, got {value!r}")
+    x, y, w, h = (int(number(p, "--crop", integer=True)) for p in parts)
+    if x < 0 or y < 0 or w <= 0 or h <= 0:
+        raise OptionError("--crop", f"expected X,Y >= 0 and W,H > 0, got {value!r}")
+    return (x, y, w, h)
+
+
+@dataclass(frozen=True)
+class ImageOptions:
+    """The part of the file that becomes the source.
+
+    Parameters
+    ----------
+    layer
+        EXR layer to decode (spectral mode).
+    crop
+        ``(x, y, w, h)`` pixels of the image to convert (their place in the scene is kept).
+    downsample
+        Average ``F × F`` pixel blocks in linear light first (spectral mode).
+    """
+
+    layer: str | None = None
+    crop: tuple[int, int, int, int] | None = None
+    downsample: int = 1
+
+    def __post_init__(self) -> None:
+        if self.crop is not None:
+            object.__setattr__(self, "crop", _crop(self.crop))
+        d = number(self.downsample, "--downsample", positive=True, integer=True)
+        object.__setattr__(self, "downsample", int(d))

@@ -1,0 +1,729 @@
+"""The staged pipeline: :func:`plan` an image into a :class:`Job`, then write its rays.
+
+A job runs the stages of ``DESIGN.md`` §2 in order and keeps each one's result::
+
+    image ──decode──▶ .image ──linearise──▶ .linear ──crop/downsample──▶ .region
+          ──upsample──▶ .model ──allocate──▶ .allocation ──generate, shuffle──▶ .rays()
+          ──write──▶ .write(output)
+
+Every stage is computed once, on first use, and timed (:attr:`Job.timings`); :func:`plan`
+runs them up to the allocation, so that :attr:`Job.n_rays` and :meth:`Job.estimate` are
+known before any ray is drawn.  rgb3 jobs (the manual's algorithm) have no ``.linear`` and
+no ``.model``: they read the 8-bit code values.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from specsource._version import __version__
+from specsource.config import ConvertConfig, build_config
+from specsource.errors import OptionError
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from specsource.colourspace.linearisation import LinearImage
+    from specsource.geometry import Scene
+    from specsource.imaging.image import Image
+    from specsource.rays import RayBatch
+    from specsource.spectra.image_model import ImageModel
+
+__all__ = ["ConvertPlan", "ConvertResult", "Job", "Region", "plan"]
+
+
+@dataclass(frozen=True)
+class ConvertPlan:
+    """What a conversion will do, known before any ray is drawn.
+
+    Attributes
+    ----------
+    n_rays
+        Rays that will be generated (zero-flux rays excepted).
+    rays_per_wavelength
+        Rays per wavelength, nm → count (rgb3; empty in spectral mode).
+    format
+        Output format name.
+    estimated_bytes
+        Approximate output file size.
+    notes
+        What the planning decided or had to assume (one line each).
+    """
+
+    n_rays: int
+    rays_per_wavelength: dict[float, int]
+    format: str
+    estimated_bytes: int
+    notes: list[str] = field(default_factory=list)
+
+    def estimated_seconds(self) -> float:
+        """A rough wall time (from docs/performance.md: ~2 M rays/s, text ~1 M rays/s)."""
+        rate = 1.0e6 if self.format == "tracepro" else 2.0e6
+        return 0.5 + self.n_rays / rate
+
+
+@dataclass(frozen=True)
+class ConvertResult:
+    """What :meth:`Job.write` (and :func:`specsource.convert`) wrote.
+
+    Attributes
+    ----------
+    path
+        The ray file.
+    sidecar
+        Its JSON provenance record.
+    format
+        Format name.
+    n_rays
+        Rays written.
+    total_flux
+        Sum of the written ray fluxes (W).
+    seed
+        The job seed (drawn and recorded when none was given).
+    frame
+        The frame converted.
+    notes
+        What the planning decided or had to assume.
+    written
+        False for a dry run (then ``total_flux`` is the expected power, NaN in rgb3).
+    rays_per_wavelength
+        Rays per wavelength, nm → count.
+    seconds
+        Wall time of the conversion.
+    """
+
+    path: Path
+    sidecar: Path | None
+    format: str
+    n_rays: int
+    total_flux: float
+    seed: int
+    rays_per_wavelength: dict[float, int] = field(default_factory=dict)
+    seconds: float = 0.0
+    frame: int = 0
+    notes: list[str] = field(default_factory=list)
+    written: bool = True
+
+
+@dataclass(frozen=True, eq=False)
+class Region:
+    """The pixels that become the source, after crop and downsample, and where they are.
+
+    Attributes
+    ----------
+    scene
+        The scene those pixels cover.
+    pixels : (H, W, 3) ndarray
+        rgb3: 8-bit code values; spectral: linear working-space RGB.
+    mask : (H, W) ndarray of bool, or None
+        Spectral: pixels that emit.  rgb3: None (see ``alpha``).
+    alpha : (H, W) ndarray, or None
+        rgb3: the alpha channel, if any.
+    """
+
+    scene: Scene
+    pixels: np.ndarray
+    mask: np.ndarray | None = None
+    alpha: np.ndarray | None = None
+
+
+def plan(
+    image: str | Path | Image,
+    config: ConvertConfig | None = None,
+    *,
+    frame: int = 0,
+    time_s: float | None = None,
+    **options: Any,
+) -> Job:
+    """Plan the conversion of an image: decode, linearise, upsample and allocate its rays.
+
+    Parameters
+    ----------
+    image
+        Image file (or a decoded :class:`~specsource.imaging.image.Image`).
+    config
+        The job; or give options by name as keyword arguments
+        (``scene_width=3000``, ``rays_per_pixel=150``...), not both.
+    frame
+        Frame of a video or multi-frame image (0-based).
+    time_s
+        Or the frame shown at this time of a video, seconds.
+
+    Returns
+    -------
+    Job
+        With every stage up to the allocation computed: ``job.n_rays`` is known,
+        no ray is drawn until :meth:`Job.rays` or :meth:`Job.write`.
+
+    Raises
+    ------
+    specsource.errors.SpecsourceError
+        Bad image or option.
+
+    Examples
+    --------
+    >>> job = plan("data/examples/colorchecker.png", rays=20000, seed=1)  # doctest: +SKIP
+    >>> job.n_rays, job.write("scene.sdf").total_flux  # doctest: +SKIP
+    """
+    job = Job(image, config, frame=frame, time_s=time_s, **options)
+    job.allocation  # noqa: B018 - run the planning stages now
+    return job
+
+
+class Job:
+    """A planned conversion; each stage's result is computed on first use and kept.
+
+    Parameters
+    ----------
+    image, config, frame, time_s, **options
+        As :func:`plan` (which also runs the planning stages at once).
+
+    Attributes
+    ----------
+    config : ConvertConfig
+        The job's options.
+    seed : int
+        The job seed (drawn when the config has none).
+    timings : dict of str to float
+        Seconds per stage computed so far: ``decode``, ``linearise``, ``region``,
+        ``upsample``, ``allocate``, and after :meth:`write` ``generate`` and ``write``.
+    """
+
+    def __init__(
+        self,
+        image: str | Path | Image,
+        config: ConvertConfig | None = None,
+        *,
+        frame: int = 0,
+        time_s: float | None = None,
+        **options: Any,
+    ) -> None:
+        from specsource.sampling.rng import resolve_seed
+
+        if config is not None and options:
+            raise OptionError(
+                f"--{next(iter(options)).replace('_', '-')}", "give a config or options, not both"
+            )
+        self.config: ConvertConfig = build_config(options) if config is None else config
+        self.seed: int = resolve_seed(self.config.seed)
+        self.timings: dict[str, float] = {}
+        self._source = image
+        self._frame = frame
+        self._time_s = time_s
+        self._post_notes: list[str] = []
+        self._post_record: dict[str, Any] = {}
+
+    @property
+    def spectral(self) -> bool:
+        """True for the spectral mode, False for rgb3."""
+        return self.config.mode == "spectral"
+
+    # -- stages -----------------------------------------------------------------------------
+
+    @cached_property
+    def image(self) -> Image:
+        """The decoded image (stage 1, :mod:`specsource.imaging`)."""
+        from specsource.imaging.decode import read_image
+        from specsource.imaging.image import Image
+
+        if isinstance(self._source, Image):
+            return self._source
+        t0 = time.perf_counter()
+        layer = self.config.image.layer if self.spectral else None
+        img = read_image(self._source, frame=self._frame, time_s=self._time_s, layer=layer)
+        self.timings["decode"] = time.perf_counter() - t0
+        return img
+
+    @property
+    def frame(self) -> int:
+        """The frame converted."""
+        return int(self.image.frame)
+
+    @cached_property
+    def linear(self) -> LinearImage | None:
+        """Linear working-space RGB (stage 2, :mod:`specsource.colourspace`); None in rgb3."""
+        if not self.spectral:
+            return None
+        from specsource.colourspace import linearise
+
+        img = self.image
+        t0 = time.perf_counter()
+        c = self.config.colour
+        lin = linearise(
+            img,
+            colourspace=c.colourspace,
+            working_space=c.working_space,
+            nan=c.nan,
+            gamut=c.gamut,
+            white_luminance=c.white_luminance,
+            exposure_ev=c.exposure,
+        )
+        self.timings["linearise"] = time.perf_counter() - t0
+        return lin
+
+    @cached_property
+    def region(self) -> Region:
+        """The pixels that become the source and the scene they cover (crop, downsample)."""
+        import numpy as np
+
+        img, cfg = self.image, self.config
+        lin = self.linear
+        t0 = time.perf_counter()
+        scene = cfg.scene.resolve(img.width, img.height)
+        crop = cfg.image.crop
+        if lin is None:
+            code, alpha = img.code_values_8bit(), img.alpha()
+            if crop is not None:
+                x, y, w, h = crop
+                scene = crop_scene(scene, img.width, img.height, crop)
+                code = code[y : y + h, x : x + w]
+                alpha = None if alpha is None else alpha[y : y + h, x : x + w]
+            region = Region(scene=scene, pixels=code, alpha=alpha)
+        else:
+            rgb, mask = np.asarray(lin.rgb), np.asarray(lin.mask)
+            if crop is not None:
+                x, y, w, h = crop
+                scene = crop_scene(scene, img.width, img.height, crop)
+                rgb, mask = rgb[y : y + h, x : x + w], mask[y : y + h, x : x + w]
+            if cfg.image.downsample > 1:
+                rgb, mask, scene = _downsample(rgb, mask, scene, cfg.image.downsample)
+            region = Region(scene=scene, pixels=rgb, mask=mask)
+        cfg.target.check_one_side_of(region.scene)
+        self.timings["region"] = time.perf_counter() - t0
+        return region
+
+    @property
+    def scene(self) -> Scene:
+        """The scene the converted pixels cover."""
+        return self.region.scene
+
+    @cached_property
+    def model(self) -> ImageModel | None:
+        """The pixels' spectra (stage 3, :mod:`specsource.spectra`); None in rgb3."""
+        if not self.spectral:
+            return None
+        from specsource.spectra.image_model import upsample_image
+
+        lin, region = self.linear, self.region
+        assert lin is not None and region.mask is not None
+        t0 = time.perf_counter()
+        model = upsample_image(
+            region.pixels,
+            region.mask,
+            working_space=lin.working_space,
+            white_luminance_cd_m2=lin.white_luminance_cd_m2,
+            options=self.config.upsampling,
+        )
+        self.timings["upsample"] = time.perf_counter() - t0
+        return model
+
+    @cached_property
+    def allocation(self) -> Any:
+        """Rays per pixel (and bands): an ``Rgb3Plan`` or a ``SpectralPlan`` (stage 4,
+        :mod:`specsource.sampling`)."""
+        region, model = self.region, self.model
+        cfg = self.config
+        t0 = time.perf_counter()
+        if model is None:
+            from specsource.sampling.rgb3 import plan_rgb3
+
+            allocation: Any = plan_rgb3(region.pixels, region.alpha, cfg.rgb3)
+            self._info = None
+        else:
+            from specsource.sampling.spectral_plan import plan_spectral
+
+            allocation, self._info = plan_spectral(
+                model,
+                scene=region.scene,
+                target=cfg.target,
+                budget=cfg.budget,
+                wavelengths=cfg.wavelengths,
+                sampling=cfg.sampling,
+                photometric=cfg.units == "photometric",
+            )
+        self.timings["allocate"] = time.perf_counter() - t0
+        return allocation
+
+    # -- what the plan says -----------------------------------------------------------------
+
+    @property
+    def n_rays(self) -> int:
+        """Rays the job generates (zero-flux rays excepted)."""
+        return int(self.allocation.n_rays)
+
+    @property
+    def rays_per_wavelength(self) -> dict[float, int]:
+        """rgb3: rays per wavelength, nm → count; empty in spectral mode."""
+        if self.spectral:
+            return {}
+        out: dict[float, int] = {}
+        counts = self.allocation.rays_per_wavelength()
+        for wl, n in zip(self.config.rgb3.wavelengths_nm, counts, strict=True):
+            out[wl] = out.get(wl, 0) + n
+        return out
+
+    @property
+    def wavelengths_nm(self) -> list[float] | None:
+        """The distinct wavelengths of the rays, or None for a continuous spectrum."""
+        if not self.spectral:
+            return sorted(self.rays_per_wavelength)
+        bands = self.allocation.bands
+        return None if bands is None else [float(v) for v in bands.centres_nm]
+
+    @property
+    def expected_flux(self) -> float:
+        """Spectral: the expected total power through the target (W or lm); rgb3: NaN."""
+        self.allocation  # noqa: B018
+        return float("nan") if self._info is None else float(self._info.power_W)
+
+    @property
+    def notes(self) -> list[str]:
+        """What the planning (and, after writing, the sampler) decided or had to assume."""
+        self.allocation  # noqa: B018
+        notes: list[str] = []
+        info = self._info
+        if info is not None:
+            assert self.linear is not None
+            notes.extend(self.linear.warnings)
+            if info.auto is not None:
+                notes.append(info.auto.describe())
+            if info.clipped_reflectance:
+                notes.append(
+                    f"{info.clipped_reflectance} pixels above 1 were clipped for "
+                    "--interpretation reflectance"
+                )
+        return notes + self._post_notes
+
+    @property
+    def record(self) -> dict[str, Any]:
+        """The mode's part of the sidecar record (``spectral`` and ``colour``; empty in rgb3)."""
+        self.allocation  # noqa: B018
+        info, lin = self._info, self.linear
+        if info is None or lin is None:
+            return {}
+        p = self.allocation
+        spectral = {
+            "bands": None if p.bands is None else p.bands.n,
+            "band_edges_nm": None if p.bands is None else p.bands.edges_nm.tolist(),
+            "continuous": p.bands is None,
+            "range_nm": list(p.range_nm),
+            "method": self.config.upsampling.method,
+            "auto": None if info.auto is None else info.auto.as_dict(),
+            "expected_power_W": info.power_W,
+            "lit_pixels": info.lit_pixels,
+            "upsample": info.upsample,
+            **self._post_record,
+        }
+        colour = {
+            "detection": lin.detection.as_dict(),
+            "working_space": lin.working_space,
+            "white_luminance_cd_m2": lin.white_luminance_cd_m2,
+            "nan_pixels": lin.nan_pixels,
+            "negative_pixels": lin.negative_pixels,
+            "clipped_pixels": lin.clipped_pixels,
+            "transparent_pixels": lin.transparent_pixels,
+        }
+        return {"spectral": spectral, "colour": colour}
+
+    def estimate(self, format: str | None = None) -> ConvertPlan:
+        """The ray count, size and time a file of ``format`` (default: the config's) will take."""
+        fmt = format or self.config.format or "npy"
+        return ConvertPlan(
+            n_rays=self.n_rays,
+            rays_per_wavelength=self.rays_per_wavelength,
+            format=fmt,
+            estimated_bytes=self.n_rays * _BYTES_PER_RAY.get(fmt, 40),
+            notes=self.notes,
+        )
+
+    # -- rays -------------------------------------------------------------------------------
+
+    def _generated(self, chunk_rays: int) -> Iterator[tuple[RayBatch, np.ndarray]]:
+        """The generator's ``(batch, keys)`` pairs, in generation order."""
+        cfg, region = self.config, self.region
+        if self.spectral:
+            from specsource.sampling.spectral import iter_spectral_rays
+
+            return iter_spectral_rays(
+                self.allocation,
+                region.scene,
+                cfg.target,
+                seed=self.seed,
+                chunk_rays=chunk_rays,
+                frame=self.frame,
+            )
+        from specsource.sampling.rgb3 import iter_rgb3_rays
+
+        return iter_rgb3_rays(
+            self.allocation,
+            region.scene,
+            cfg.target,
+            cfg.rgb3,
+            seed=self.seed,
+            chunk_rays=chunk_rays,
+            frame=self.frame,
+        )
+
+    def _file_order(
+        self,
+        *,
+        temp_dir: Path | None,
+        progress: Callable[[int], None] | None = None,
+    ) -> Iterator[RayBatch]:
+        from specsource.sampling.order import shuffled
+
+        chunk = self.config.chunk_rays
+
+        def counted() -> Iterator[tuple[RayBatch, np.ndarray]]:
+            t0 = time.perf_counter()
+            spent = 0.0
+            it = self._generated(chunk)
+            while True:
+                try:
+                    item = next(it)
+                except StopIteration:
+                    break
+                finally:
+                    spent += time.perf_counter() - t0
+                if progress is not None:
+                    progress(len(item[0]))
+                yield item
+                t0 = time.perf_counter()
+            self.timings["generate"] = spent
+            self._finish()
+
+        return shuffled(
+            counted(),
+            self.n_rays,
+            seed=self.seed,
+            frame=self.frame,
+            chunk_rays=chunk,
+            temp_dir=temp_dir,
+        )
+
+    def rays(self, start: int = 0, stop: int | None = None) -> Iterator[RayBatch]:
+        """The rays in file order, ``start`` to ``stop`` (default: all), in chunks.
+
+        Parameters
+        ----------
+        start, stop
+            Ray indices of the output file (any prefix is an unbiased subsample).
+
+        Yields
+        ------
+        RayBatch
+            At most ``config.chunk_rays`` rays each.
+        """
+        stop = self.n_rays if stop is None else min(int(stop), self.n_rays)
+        start = max(0, int(start))
+        at = 0
+        for batch in self._file_order(temp_dir=None):
+            a, b = at, at + len(batch)
+            at = b
+            if b <= start:
+                continue
+            if a >= stop:
+                break
+            inside = a >= start and b <= stop
+            yield batch if inside else batch.take(slice(max(start - a, 0), stop - a))
+
+    def _finish(self) -> None:
+        """After generation: band mode reports the pixels whose colour could not be exact."""
+        p = self.allocation
+        if not self.spectral or p.bands is None or self._post_record:
+            return
+        inexact = sum(m.unmatched for m in p.match)
+        worst = max((m.max_relative_error for m in p.match), default=0.0)
+        self._post_record.update(inexact_pixels=inexact, max_relative_xyz_error=worst)
+        if inexact:
+            assert self._info is not None
+            self._post_notes.append(
+                f"{inexact} of {self._info.lit_pixels} pixels had too few rays for the "
+                f"{p.bands.n} bands their colour needs and keep unbiased but not colour-exact "
+                "weights; raise --rays-per-pixel or use fewer --bands"
+            )
+
+    # -- writing ----------------------------------------------------------------------------
+
+    def output_format(self, output: str | Path) -> str:
+        """The format ``output`` will be written in (the config's, else from its suffix).
+
+        Raises
+        ------
+        OptionError
+            Unknown format or suffix, or a missing output directory.
+        """
+        from specsource.formats import infer_format
+
+        output = Path(output)
+        fmt = infer_format(output, self.config.format)
+        if not output.parent.is_dir():
+            raise OptionError("--output", f"{output}: directory {output.parent} does not exist")
+        return fmt
+
+    def write(
+        self,
+        output: str | Path,
+        *,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> ConvertResult:
+        """Generate the rays and write them, with a JSON sidecar (stages 5 and 6).
+
+        Parameters
+        ----------
+        output
+            Ray file; its suffix picks the format unless the config names one.
+        progress
+            Called with ``(work_done, work_total)``: ``work_total`` is twice the ray
+            count (each ray is generated, then written).
+
+        Returns
+        -------
+        ConvertResult
+        """
+        from specsource.formats import open_writer, write_sidecar
+
+        start = time.perf_counter()
+        output = Path(output)
+        fmt = self.output_format(output)
+        cfg, img = self.config, self.image
+        description = cfg.description or f"specsource {__version__} {cfg.mode}: {Path(img.path).name}"
+        total_work = 2 * self.n_rays
+        done = 0
+
+        def step(n: int) -> None:
+            nonlocal done
+            done += n
+            if progress is not None:
+                progress(done, total_work)
+
+        rays = self._file_order(temp_dir=output.parent, progress=step)
+        scene = self.region.scene
+        options_record = cfg.to_dict() | scene.to_dict() | {"seed": self.seed}
+        extra: dict[str, Any] = {}
+        if fmt == "tm25":  # the TM-25 header records the wavelengths and its text fields the provenance
+            extra = {
+                "wavelengths_nm": self.wavelengths_nm,
+                "data_reference": str(img.path),
+                "additional_info": options_record,
+            }
+        t_write = time.perf_counter()
+        with open_writer(output, fmt, description=description, units=cfg.units, **extra) as writer:
+            for batch in rays:
+                writer.write(batch)
+                step(len(batch))
+        self.timings["write"] = time.perf_counter() - t_write - self.timings.get("generate", 0.0)
+        summary = writer.summary
+        assert summary is not None
+        sidecar = write_sidecar(
+            output,
+            {
+                "specsource": __version__,
+                "file": output.name,
+                "format": fmt,
+                "created": datetime.now(UTC).isoformat(timespec="seconds"),
+                "image": {
+                    "path": str(img.path),
+                    "width": img.width,
+                    "height": img.height,
+                    "format": img.format,
+                    "bit_depth": img.bit_depth,
+                    "frame": img.frame,
+                    "crop": list(cfg.image.crop) if cfg.image.crop else None,
+                },
+                "mode": cfg.mode,
+                "seed": self.seed,
+                "options": options_record,
+                "scene": scene.to_dict(),
+                "target": cfg.target.to_dict(),
+                **self.record,
+                "n_rays": summary.n_rays,
+                "total_flux": summary.total_flux,
+                "units": cfg.units,
+                "rays_per_wavelength": _wavelength_record(self.rays_per_wavelength, summary),
+            },
+        )
+        return ConvertResult(
+            path=output,
+            sidecar=sidecar,
+            format=fmt,
+            n_rays=summary.n_rays,
+            total_flux=summary.total_flux,
+            seed=self.seed,
+            rays_per_wavelength=self.rays_per_wavelength,
+            seconds=time.perf_counter() - start,
+            frame=self.frame,
+            notes=self.notes,
+        )
+
+    def dry_run(self, output: str | Path) -> ConvertResult:
+        """What :meth:`write` would report, without drawing a ray (``--dry-run``)."""
+        fmt = self.output_format(output)
+        return ConvertResult(
+            path=Path(output),
+            sidecar=None,
+            format=fmt,
+            n_rays=self.n_rays,
+            total_flux=self.expected_flux,
+            seed=self.seed,
+            rays_per_wavelength=self.rays_per_wavelength,
+            frame=self.frame,
+            notes=self.notes,
+            written=False,
+        )
+
+
+def _wavelength_record(per_wavelength: dict[float, int], summary: Any) -> dict[str, Any]:
+    if per_wavelength:
+        return {f"{k:g}": v for k, v in per_wavelength.items()}
+    wl = [float(v) for v in summary.wavelengths_nm]
+    if getattr(summary, "wavelengths_complete", False):
+        return {"distinct_nm": wl}
+    return {"min_nm": min(wl) if wl else None, "max_nm": max(wl) if wl else None}
+
+
+_BYTES_PER_RAY = {"zemax": 32, "tracepro": 114, "npy": 40, "tm25": 32, "lighttools": 32}
+
+
+def crop_scene(scene: Any, nx: int, ny: int, crop: tuple[int, int, int, int]) -> Any:
+    """The part of ``scene`` that pixels ``x..x+w, y..y+h`` of an ``nx × ny`` image cover."""
+    import numpy as np
+
+    from specsource.geometry import Scene
+
+    x, y, w, h = crop
+    if x + w > nx or y + h > ny:
+        raise OptionError("--crop", f"{x},{y},{w},{h} reaches outside the {nx} x {ny} image")
+    centre = scene.pixel_points_mm(
+        nx, ny, np.array([y]), np.array([x]), np.array([w / 2]), np.array([h / 2])
+    )[0]
+    return Scene(
+        width_mm=scene.width_mm * w / nx,
+        height_mm=scene.height_mm * h / ny,
+        origin_mm=tuple(centre.tolist()),
+        normal=scene.normal,
+        up=scene.up,
+    )
+
+
+def _downsample(rgb: Any, mask: Any, scene: Any, f: int) -> tuple[Any, Any, Any]:
+    """Average ``f × f`` blocks in linear light; incomplete edge blocks are dropped (and
+    the scene shrinks with them, so pixels keep their place)."""
+    import numpy as np
+
+    hh, ww = rgb.shape[0] // f, rgb.shape[1] // f
+    if hh == 0 or ww == 0:
+        raise OptionError(
+            "--downsample", f"{f} is larger than the {rgb.shape[1]} x {rgb.shape[0]} image"
+        )
+    scene = crop_scene(scene, rgb.shape[1], rgb.shape[0], (0, 0, ww * f, hh * f))
+    lit = mask[: hh * f, : ww * f]
+    block = np.where(lit[..., None], rgb[: hh * f, : ww * f], 0.0)
+    out = block.reshape(hh, f, ww, f, 3).mean(axis=(1, 3))
+    return out, lit.reshape(hh, f, ww, f).any(axis=(1, 3)) & (out.max(axis=2) > 0), scene

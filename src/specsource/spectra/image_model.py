@@ -1,0 +1,128 @@
+"""The upsampling stage of a job: an image's linear RGB → one spectral model of its pixels."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from specsource.errors import OptionError
+from specsource.spectra.options import UpsamplingOptions
+
+__all__ = ["ImageModel", "upsample_image"]
+
+
+@dataclass(frozen=True, eq=False)
+class ImageModel:
+    """The spectra of an image's pixels, as the sampler reads them.
+
+    Attributes
+    ----------
+    model
+        The per-pixel spectral model (``evaluate(wavelengths_nm, index=...)``),
+        pixels in row-major order.
+    rgb : (H·W, 3) ndarray of float64
+        The linear RGB that was upsampled (zero where the mask is off; clipped to 1 for
+        the reflectance interpretation).
+    mask : (H, W) ndarray of bool
+        Pixels that emit.
+    colourspace
+        The working space's canonical name.
+    interpretation
+        ``"emission"`` or ``"reflectance"``.
+    clipped_reflectance
+        Reflectance interpretation: pixels with a component above 1 (clipped).
+    """
+
+    model: Any
+    rgb: np.ndarray
+    mask: np.ndarray
+    colourspace: str
+    interpretation: str
+    clipped_reflectance: int = 0
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(H, W)`` pixels."""
+        h, w = self.mask.shape
+        return int(h), int(w)
+
+    @property
+    def report(self) -> dict[str, Any]:
+        """The upsampling report (gamut, unreachable colours) as a JSON-friendly mapping."""
+        report = getattr(self.model, "report", None)
+        return report.as_dict() if report is not None and hasattr(report, "as_dict") else {}
+
+
+def upsample_image(
+    rgb: npt.ArrayLike,
+    mask: npt.ArrayLike,
+    *,
+    working_space: str,
+    white_luminance_cd_m2: float,
+    options: UpsamplingOptions,
+) -> ImageModel:
+    """Upsample an image's linear working-space RGB to spectra.
+
+    Parameters
+    ----------
+    rgb : (H, W, 3) array_like
+        Linear working-space RGB (alpha applied), RGB 1.0 = ``white_luminance_cd_m2``.
+    mask : (H, W) array_like of bool
+        Pixels that emit.
+    working_space
+        The colour space of ``rgb``.
+    white_luminance_cd_m2
+        Luminance of RGB (1, 1, 1), cd/m².
+    options
+        Method, refinement, interpretation and illuminant.
+
+    Returns
+    -------
+    ImageModel
+
+    Raises
+    ------
+    OptionError
+        ``--working-space`` without a spectral model, or a method/interpretation mismatch.
+    """
+    from specsource.spectra import upsample_coefficients
+    from specsource.spectra._colorimetry import resolve_colourspace
+
+    mask = np.asarray(mask, bool)
+    flat = np.asarray(rgb, np.float64).reshape(-1, 3).copy()
+    flat[~mask.reshape(-1)] = 0.0
+    clipped = 0
+    kwargs: dict[str, Any] = {}
+    if options.refine:
+        kwargs["refine"] = options.refine
+    if options.interpretation == "reflectance":
+        over = flat > 1.0
+        clipped = int(np.count_nonzero(over.any(axis=1)))
+        flat = np.minimum(flat, 1.0)
+        kwargs["illuminant"] = options.illuminant or "D65"
+    try:
+        space = resolve_colourspace(working_space)
+    except (ValueError, KeyError, OptionError):
+        raise OptionError(
+            "--working-space",
+            f"{working_space!r} has no spectral model; use sRGB, Rec.2020, ACEScg or Display P3",
+        ) from None
+    model = upsample_coefficients(
+        flat,
+        options.method,
+        colourspace=space,
+        mode=options.interpretation,
+        white_luminance_cd_m2=white_luminance_cd_m2,
+        **kwargs,
+    )
+    return ImageModel(
+        model=model,
+        rgb=flat,
+        mask=mask,
+        colourspace=space,
+        interpretation=options.interpretation,
+        clipped_reflectance=clipped,
+    )
