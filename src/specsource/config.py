@@ -337,7 +337,7 @@ def build_config(options: Mapping[str, Any]) -> ConvertConfig:
         raise OptionError("--tolerance", "applies to --bands auto only")
     return ConvertConfig(
         **groups["top"],
-        **{name: cls(**groups[name]) for name, cls in _GROUPS.items()},  # type: ignore[arg-type]
+        **{name: cls(**groups[name]) for name, cls in _GROUPS.items()},
     )
 
 

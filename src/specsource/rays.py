@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -101,7 +102,9 @@ class RayBatch:
     def from_records(cls, records: np.ndarray) -> RayBatch:
         """Build a batch from a structured array with (a subset of) :data:`RAY_DTYPE` fields."""
         names = records.dtype.names or ()
-        kwargs = {f.name: (records[f.name] if f.name in names else None) for f in fields(cls)}
+        kwargs: dict[str, Any] = {
+            f.name: (records[f.name] if f.name in names else None) for f in fields(cls)
+        }
         if "wavelength_nm" not in names:
             kwargs["wavelength_nm"] = np.zeros(len(records), np.float32)
         return cls(**kwargs)
@@ -117,7 +120,7 @@ class RayBatch:
     def to_records(self) -> np.ndarray:
         """The batch as one structured array of :data:`RAY_DTYPE`."""
         out = np.empty(len(self), RAY_DTYPE)
-        for name in RAY_DTYPE.names:
+        for name in RAY_DTYPE.names or ():
             out[name] = getattr(self, name)
         return out
 

@@ -60,7 +60,7 @@ class BlockTask:
             Video frame index.
         """
         gen = block_rng(seed, purpose, self.by, self.bx, frame=frame)
-        gen.bit_generator.advance(self.start * draws_per_ray)
+        gen.bit_generator.advance(self.start * draws_per_ray)  # type: ignore[attr-defined]
         return gen
 
 

@@ -82,10 +82,10 @@ def shuffled(
         finally:
             for f in files:
                 f.close()
-        for i, p in enumerate(paths):
+        for bucket, p in enumerate(paths):
             rec = np.fromfile(p, dtype=RAY_DTYPE)
             p.unlink()
-            yield from _permuted_chunks(rec, seed, frame, i, chunk_rays)
+            yield from _permuted_chunks(rec, seed, frame, bucket, chunk_rays)
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

@@ -225,6 +225,7 @@ def iter_spectral_rays(
         if bands is None:
             wl, flux = _continuous(spectra, grid, group, uw, plan, pixel, reps, g)
         else:
+            assert plan.target_xyz is not None  # band plans always carry their colours
             xyz = plan.target_xyz[pixel]
             wl, flux = _banded(spectra @ integrate.T, xyz, cmf_centres, centres, group, reps, uw, g, plan)
         if plan.photometric:
