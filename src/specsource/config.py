@@ -1,7 +1,8 @@
 """Job configuration: frozen dataclasses, built from option names (CLI or TOML).
 
 Every option has one spelling, used by the CLI (``--scene-width``), the TOML
-file given to ``--config`` (``scene-width = 3000``) and :func:`build_config`.
+file given to ``--config`` (``scene-width = 3000``) and :func:`build_config`; the
+options are declared once, in :data:`specsource.options.OPTIONS` (re-exported here).
 Precedence: built-in defaults < TOML file < explicit options.
 """
 
@@ -18,6 +19,7 @@ from specsource.colourspace.options import ColourOptions
 from specsource.errors import OptionError
 from specsource.geometry import Scene, Target
 from specsource.imaging.options import ImageOptions
+from specsource.options import MODES, OPTION_NAMES, OPTIONS, Option
 from specsource.sampling.options import (
     BudgetOptions,
     Rgb3Options,
@@ -43,9 +45,6 @@ __all__ = [
     "build_config",
     "load_toml",
 ]
-
-#: Conversion modes: ``spectral`` (default) and the manual's ``rgb3``.
-MODES = ("spectral", "rgb3")
 
 UNITS = ("radiometric", "photometric")
 
@@ -184,87 +183,7 @@ class ConvertConfig:
         return out
 
 
-@dataclass(frozen=True)
-class Option:
-    """One option: its spelling (CLI ``--name``, TOML ``name``) and where it lands.
-
-    Attributes
-    ----------
-    name
-        Option name without dashes.
-    group
-        The :class:`ConvertConfig` field holding it (``"top"`` for ConvertConfig itself).
-    attr
-        Attribute within the group.
-    kind
-        How its value is read: ``"number"``, ``"triple"``, ``"str"``, ``"bool"`` or ``"any"``.
-    modes
-        The modes it applies to.
-    """
-
-    name: str
-    group: str
-    attr: str
-    kind: str
-    modes: tuple[str, ...] = MODES
-
-
-_SPECTRAL = ("spectral",)
-_RGB3 = ("rgb3",)
-
-#: Every option, once: its name, the stage that takes it and the modes it applies to.
-OPTIONS: tuple[Option, ...] = (
-    Option("mode", "top", "mode", "str"),
-    Option("format", "top", "format", "str"),
-    Option("scene-width", "scene", "width_mm", "number"),
-    Option("scene-height", "scene", "height_mm", "number"),
-    Option("scene-origin", "scene", "origin_mm", "triple"),
-    Option("scene-normal", "scene", "normal", "triple"),
-    Option("scene-up", "scene", "up", "triple"),
-    Option("target", "target", "shape", "str"),
-    Option("target-center", "target", "center_mm", "triple"),
-    Option("target-normal", "target", "normal", "triple"),
-    Option("target-up", "target", "up", "triple"),
-    Option("target-radius", "target", "radius_mm", "number"),
-    Option("target-width", "target", "width_mm", "number"),
-    Option("target-height", "target", "height_mm", "number"),
-    Option("rays-per-pixel", "rgb3", "rays_per_pixel", "number", _RGB3),
-    Option("wavelengths-nm", "rgb3", "wavelengths_nm", "triple", _RGB3),
-    Option("weights", "rgb3", "weights", "triple", _RGB3),
-    Option("luminance-scale", "rgb3", "luminance_scale", "number", _RGB3),
-    Option("luminance-gamma", "rgb3", "luminance_gamma", "number", _RGB3),
-    Option("luminance-offset", "rgb3", "luminance_offset", "number", _RGB3),
-    Option("rays-per-pixel", "budget", "rays_per_pixel", "number", _SPECTRAL),
-    Option("rays", "budget", "rays", "number", _SPECTRAL),
-    Option("min-rays-per-pixel", "budget", "min_rays_per_pixel", "number", _SPECTRAL),
-    Option("bands", "wavelengths", "bands", "any", _SPECTRAL),
-    Option("continuous", "wavelengths", "continuous", "bool", _SPECTRAL),
-    Option("tolerance", "wavelengths", "tolerance", "number", _SPECTRAL),
-    Option("wavelength-range", "wavelengths", "range_nm", "any", _SPECTRAL),
-    Option("method", "upsampling", "method", "str", _SPECTRAL),
-    Option("refine", "upsampling", "refine", "number", _SPECTRAL),
-    Option("interpretation", "upsampling", "interpretation", "str", _SPECTRAL),
-    Option("illuminant", "upsampling", "illuminant", "str", _SPECTRAL),
-    Option("sampler", "sampling", "sampler", "str", _SPECTRAL),
-    Option("colourspace", "colour", "colourspace", "str", _SPECTRAL),
-    Option("working-space", "colour", "working_space", "str", _SPECTRAL),
-    Option("nan", "colour", "nan", "str", _SPECTRAL),
-    Option("gamut", "colour", "gamut", "str", _SPECTRAL),
-    Option("white-luminance", "colour", "white_luminance", "number", _SPECTRAL),
-    Option("exposure", "colour", "exposure", "number", _SPECTRAL),
-    Option("layer", "image", "layer", "str", _SPECTRAL),
-    Option("downsample", "image", "downsample", "number", _SPECTRAL),
-    Option("crop", "image", "crop", "any"),
-    Option("seed", "top", "seed", "number"),
-    Option("chunk-rays", "top", "chunk_rays", "number"),
-    Option("units", "top", "units", "str"),
-    Option("description", "top", "description", "str"),
-)
-
 _NOT_RECORDED = frozenset({"continuous", "chunk-rays", "description"})
-
-#: Every option name :func:`build_config` and ``--config`` files accept.
-OPTION_NAMES = tuple(sorted({opt.name for opt in OPTIONS}))
 
 _GROUPS = {
     "scene": SceneSpec,
@@ -337,7 +256,7 @@ def build_config(options: Mapping[str, Any]) -> ConvertConfig:
         raise OptionError("--tolerance", "applies to --bands auto only")
     return ConvertConfig(
         **groups["top"],
-        **{name: cls(**groups[name]) for name, cls in _GROUPS.items()},  # type: ignore[arg-type]
+        **{name: cls(**groups[name]) for name, cls in _GROUPS.items()},
     )
 
 
