@@ -70,4 +70,4 @@ def demo_command(
         )
     print(
         f"done: insert the files as a file source at (0,0,0); `specsource inspect {first.path}` describes one"
-    )  # type: ignore[attr-defined]
+    )
