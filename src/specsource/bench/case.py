@@ -59,7 +59,9 @@ def staged_run(
     cfg = _config(setting, geometry, seed)
     job = Job(image, cfg)
     job.allocation  # noqa: B018 - the planning stages, timed by the job
-    job.write(out)
+    written = job.write(out)
+    if written.sidecar is not None:  # the timed copy needs no provenance record
+        written.sidecar.unlink(missing_ok=True)
     t = job.timings
     stages = {
         "decode_s": t["decode"],
