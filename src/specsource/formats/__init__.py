@@ -15,32 +15,32 @@ format         suffixes (for writing)  content
 Write with :func:`open_writer` (a context manager; atomic, streaming); read with
 :func:`read_rays`, :func:`iter_rays` (bounded memory) or :func:`probe_rays` (header
 only).  Readers recognise the format from the file's content, not its suffix.
+
+Modules: :mod:`~specsource.formats.writer` (the atomic streaming writer base),
+:mod:`~specsource.formats.reader` (the reader base), :mod:`~specsource.formats.registry`
+(:data:`FORMATS` and the functions that dispatch through it),
+:mod:`~specsource.formats.sidecar` (the JSON sidecar), and one module per format.
 """
 
 from __future__ import annotations
 
-from specsource.formats.base import (
+from specsource.formats.lighttools import LightToolsReader, LightToolsWriter
+from specsource.formats.native import NpyReader, NpyWriter
+from specsource.formats.reader import RayFileInfo, RayReader
+from specsource.formats.registry import (
     FORMATS,
-    UNITS,
     FormatSpec,
-    RayFileInfo,
-    RayReader,
-    RayWriter,
-    WriteSummary,
     infer_format,
     iter_rays,
     open_writer,
     probe_rays,
     read_rays,
-    read_sidecar,
     register_format,
-    sidecar_path,
-    write_sidecar,
 )
-from specsource.formats.lighttools import LightToolsReader, LightToolsWriter
-from specsource.formats.native import NpyReader, NpyWriter
+from specsource.formats.sidecar import read_sidecar, sidecar_path, write_sidecar
 from specsource.formats.tm25 import TM25Reader, TM25Writer
 from specsource.formats.tracepro import TraceProReader, TraceProWriter
+from specsource.formats.writer import UNITS, RayWriter, WriteSummary
 from specsource.formats.zemax import ZemaxReader, ZemaxWriter
 
 __all__ = [

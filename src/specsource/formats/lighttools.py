@@ -36,14 +36,9 @@ from typing import Any, BinaryIO, Final
 import numpy as np
 
 from specsource.errors import RayFileError, SpecsourceWarning
-from specsource.formats.base import (
-    FormatSpec,
-    RayFileInfo,
-    RayReader,
-    RayWriter,
-    Units,
-    register_format,
-)
+from specsource.formats.reader import RayFileInfo, RayReader
+from specsource.formats.registry import FormatSpec, register_format
+from specsource.formats.writer import RayWriter, Units
 from specsource.rays import RayBatch
 
 __all__ = [
@@ -110,7 +105,7 @@ class LightToolsWriter(RayWriter):
     units
         ``"radiometric"`` (W, data type 0) or ``"photometric"`` (lm, data type 1).
     metadata
-        Written to the JSON sidecar on close (see :class:`~specsource.formats.base.RayWriter`).
+        Written to the JSON sidecar on close (see :class:`~specsource.formats.RayWriter`).
 
     Raises
     ------

@@ -22,17 +22,10 @@ from typing import Any, BinaryIO, Final
 import numpy as np
 
 from specsource.errors import RayFileError
-from specsource.formats.base import (
-    FormatSpec,
-    RayFileInfo,
-    RayReader,
-    RayWriter,
-    Units,
-    read_sidecar,
-    register_format,
-    sidecar_path,
-    write_sidecar,
-)
+from specsource.formats.reader import RayFileInfo, RayReader
+from specsource.formats.registry import FormatSpec, register_format
+from specsource.formats.sidecar import read_sidecar, sidecar_path, write_sidecar
+from specsource.formats.writer import RayWriter, Units
 from specsource.rays import RAY_DTYPE, RayBatch
 
 __all__ = [
@@ -81,7 +74,7 @@ class NpyWriter(RayWriter):
         ``"radiometric"`` (W) or ``"photometric"`` (lm); not stored in the file (the
         sidecar can hold it).
     metadata
-        Written to the JSON sidecar on close (see :class:`~specsource.formats.base.RayWriter`).
+        Written to the JSON sidecar on close (see :class:`~specsource.formats.RayWriter`).
     """
 
     format_name = "npy"

@@ -58,15 +58,10 @@ import numpy as np
 
 from specsource._version import __version__
 from specsource.errors import OptionError, RayFileError
-from specsource.formats.base import (
-    FormatSpec,
-    RayFileInfo,
-    RayReader,
-    RayWriter,
-    Units,
-    _json_default,
-    register_format,
-)
+from specsource.formats.reader import RayFileInfo, RayReader
+from specsource.formats.registry import FormatSpec, register_format
+from specsource.formats.sidecar import json_default
+from specsource.formats.writer import RayWriter, Units
 from specsource.rays import RayBatch
 
 __all__ = [
@@ -159,7 +154,7 @@ def _as_text(option: str, value: object) -> str:
         return os.fspath(value)
     if isinstance(value, Mapping | list | tuple):
         try:
-            return json.dumps(value, separators=(",", ":"), default=_json_default, allow_nan=False)
+            return json.dumps(value, separators=(",", ":"), default=json_default, allow_nan=False)
         except (TypeError, ValueError) as exc:
             raise OptionError(option, f"cannot be written as JSON: {exc}") from exc
     raise OptionError(option, f"expected text, got {type(value).__name__}")
@@ -271,7 +266,7 @@ class TM25Writer(RayWriter):
         ``"radiometric"`` (W) or ``"photometric"`` (lm; the single-wavelength
         variant only).
     metadata
-        Written to the JSON sidecar on close (see :class:`~specsource.formats.base.RayWriter`).
+        Written to the JSON sidecar on close (see :class:`~specsource.formats.RayWriter`).
 
     Raises
     ------

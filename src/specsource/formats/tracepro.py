@@ -43,15 +43,10 @@ from typing import Any, BinaryIO, Final
 import numpy as np
 
 from specsource.errors import RayFileError
-from specsource.formats.base import (
-    FormatSpec,
-    RayFileInfo,
-    RayReader,
-    RayWriter,
-    Units,
-    register_format,
-)
 from specsource.formats.numtext import format_e6_lines, parse_e6_lines
+from specsource.formats.reader import RayFileInfo, RayReader
+from specsource.formats.registry import FormatSpec, register_format
+from specsource.formats.writer import RayWriter, Units
 from specsource.rays import RayBatch
 
 __all__ = ["COLUMN_TITLES", "TRACEPRO", "TraceProReader", "TraceProWriter"]
@@ -89,7 +84,7 @@ class TraceProWriter(RayWriter):
         ``"radiometric"`` (W) or ``"photometric"`` (lm); the file does not record
         which — TracePro's source-units setting decides.
     metadata
-        Written to the JSON sidecar on close (see :class:`~specsource.formats.base.RayWriter`).
+        Written to the JSON sidecar on close (see :class:`~specsource.formats.RayWriter`).
     """
 
     format_name = "tracepro"

@@ -41,14 +41,9 @@ from typing import Any, BinaryIO, Final
 import numpy as np
 
 from specsource.errors import OptionError, RayFileError, SpecsourceWarning
-from specsource.formats.base import (
-    FormatSpec,
-    RayFileInfo,
-    RayReader,
-    RayWriter,
-    Units,
-    register_format,
-)
+from specsource.formats.reader import RayFileInfo, RayReader
+from specsource.formats.registry import FormatSpec, register_format
+from specsource.formats.writer import RayWriter, Units
 from specsource.rays import RayBatch
 
 __all__ = [
@@ -102,7 +97,7 @@ class ZemaxWriter(RayWriter):
     units
         ``"radiometric"`` (W) or ``"photometric"`` (lm, format 0 only).
     metadata
-        Written to the JSON sidecar on close (see :class:`~specsource.formats.base.RayWriter`).
+        Written to the JSON sidecar on close (see :class:`~specsource.formats.RayWriter`).
 
     Raises
     ------

@@ -1,0 +1,491 @@
+"""The writer base class: atomic, streaming, validating ray-file writers.
+
+:class:`RayWriter` is the abstract base of the format writers (a context manager).
+Every writer
+
+* writes to a temporary file beside the target (``.<name>.<pid>.<n>.tmp``) and renames
+  it onto the final name only when :meth:`RayWriter.close` succeeds; an exception inside
+  ``with``, or :meth:`RayWriter.abort`, removes the temporary file and leaves any
+  existing file of the final name untouched, so nothing half-written ever exists under
+  the final name;
+* streams: each :meth:`RayWriter.write` batch goes to the file as it comes, so memory
+  does not grow with the ray count;
+* rejects negative or non-finite flux, position, direction or wavelength with a
+  :class:`~specsource.errors.RayFileError`, and never writes zero-flux rays;
+* renormalises directions in float32 (``l, m, n`` divided by their float32 norm);
+* counts the written rays and sums their float32 fluxes in float64, and patches the
+  header totals at close, so header totals equal the sum of the ray fluxes.
+
+Rays are written in the order given: writing the same rays in one batch or in many
+gives byte-identical files (shuffling, for unbiased prefixes, is the sampler's job).
+"""
+
+from __future__ import annotations
+
+import abc
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Any, BinaryIO, ClassVar, Literal, Self
+
+import numpy as np
+from numpy.typing import NDArray
+
+from specsource.errors import OptionError, RayFileError
+from specsource.formats._files import create_temp, os_reason, unlink_quietly, write_temp_text
+from specsource.formats.sidecar import dump_sidecar, sidecar_path
+from specsource.rays import RayBatch
+
+__all__ = [
+    "MAX_LISTED_WAVELENGTHS",
+    "UNITS",
+    "RayWriter",
+    "Units",
+    "WriteSummary",
+]
+
+#: Flux units a writer accepts: watts or lumens.
+UNITS: tuple[str, ...] = ("radiometric", "photometric")
+Units = Literal["radiometric", "photometric"]
+
+#: At most this many distinct wavelengths are listed in a :class:`WriteSummary`.
+MAX_LISTED_WAVELENGTHS = 32
+
+_FIELDS_CHECKED = ("x_mm", "y_mm", "z_mm", "l", "m", "n", "wavelength_nm")
+
+
+@dataclass(frozen=True)
+class WriteSummary:
+    """What a writer wrote, returned by :meth:`RayWriter.close`.
+
+    Parameters
+    ----------
+    path
+        The final file.
+    format
+        The format name (a key of :data:`~specsource.formats.FORMATS`).
+    n_rays
+        Rays written (zero-flux rays are never written).
+    total_flux
+        Sum of the written float32 ray fluxes, accumulated in float64; W or lm.
+    wavelengths_nm
+        The distinct wavelengths, sorted, when there are at most
+        :data:`MAX_LISTED_WAVELENGTHS` of them; otherwise ``(min, max)``.  Empty when
+        no ray was written.
+    wavelengths_complete
+        True when ``wavelengths_nm`` lists every distinct wavelength, False when it is
+        the ``(min, max)`` range.
+    bbox_mm
+        ``((x_min, y_min, z_min), (x_max, y_max, z_max))`` of the written positions, mm;
+        None when no ray was written.
+    units
+        ``"radiometric"`` (W) or ``"photometric"`` (lm).
+    n_dropped
+        Zero-flux rays that were passed to :meth:`RayWriter.write` and dropped.
+    metadata
+        The writer's ``metadata`` (also written to the JSON sidecar), or None.
+    """
+
+    path: Path
+    format: str
+    n_rays: int
+    total_flux: float
+    wavelengths_nm: tuple[float, ...]
+    wavelengths_complete: bool
+    bbox_mm: tuple[tuple[float, float, float], tuple[float, float, float]] | None
+    units: str
+    n_dropped: int = 0
+    metadata: dict[str, Any] | None = None
+
+
+class RayWriter(abc.ABC):
+    """Abstract streaming ray-file writer (a context manager).
+
+    Parameters
+    ----------
+    path
+        The final file.  Its directory must exist and be writable.
+    description
+        Free text for the file's header (formats with a fixed-size field truncate it).
+    units
+        ``"radiometric"`` (ray fluxes in W) or ``"photometric"`` (lm).
+    metadata
+        Optional JSON-serialisable provenance (scene, target, options, seed, versions...).
+        When given it is written, on a successful close only, to the JSON sidecar
+        ``<path without suffix>.json`` (see :func:`~specsource.formats.write_sidecar`).
+
+    Raises
+    ------
+    OptionError
+        If ``units`` is not one of :data:`UNITS`, or the format cannot carry them.
+    RayFileError
+        If the directory does not exist or is not writable, ``path`` is a directory,
+        or ``metadata`` is not JSON-serialisable.
+
+    Notes
+    -----
+    Subclasses set :attr:`format_name` and :attr:`suffixes`, validate their own options
+    *before* calling ``super().__init__`` (which creates the temporary file and writes a
+    provisional header), and implement :meth:`_header_bytes` (same length every time,
+    so it can be patched at close) and :meth:`_write_rays`.
+
+    Examples
+    --------
+    >>> from specsource.formats import open_writer
+    >>> with open_writer("scene.sdf", description="test") as writer:  # doctest: +SKIP
+    ...     for batch in batches:
+    ...         writer.write(batch)
+    >>> writer.summary.n_rays  # doctest: +SKIP
+    """
+
+    #: The format's name in :data:`~specsource.formats.FORMATS`.
+    format_name: ClassVar[str] = ""
+    #: File suffixes (lower case) that select this format in
+    #: :func:`~specsource.formats.infer_format`.
+    suffixes: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        description: str = "",
+        units: Units = "radiometric",
+        metadata: Mapping[str, Any] | None = None,
+    ) -> None:
+        self.path = Path(os.fspath(path))
+        if units not in UNITS:
+            raise OptionError(
+                "--units",
+                f"unknown units {units!r}; expected 'radiometric' (W) or 'photometric' (lm)",
+            )
+        self.units: str = units
+        self.description = str(description)
+        self.metadata = dict(metadata) if metadata is not None else None
+        self._sidecar_text = (
+            dump_sidecar(self.path, self.metadata) if self.metadata is not None else None
+        )
+
+        self._summary: WriteSummary | None = None
+        self._state = "new"
+        self._fh: BinaryIO | None = None
+        self.n_rays = 0
+        self.n_dropped = 0
+        self._n_seen = 0
+        self._flux_sum = 0.0
+        self._lo = np.full(3, np.inf)
+        self._hi = np.full(3, -np.inf)
+        self._wl_min = np.inf
+        self._wl_max = -np.inf
+        self._wl_distinct: NDArray[np.float32] | None = np.zeros(0, np.float32)
+
+        self._tmp_path, self._fh = create_temp(self.path)
+        self._state = "open"
+        try:
+            self._header_len = len(header := self._header_bytes())
+            self._fh.write(header)
+        except BaseException:
+            self.abort()
+            raise
+
+    # ------------------------------------------------------------------ subclass API
+
+    @abc.abstractmethod
+    def _header_bytes(self) -> bytes:
+        """The header for the rays written so far (:attr:`n_rays`, :attr:`total_flux`...).
+
+        Called once before any ray is written and again at close; both calls must
+        return the same number of bytes.
+        """
+
+    @abc.abstractmethod
+    def _write_rays(self, fh: BinaryIO, batch: RayBatch) -> None:
+        """Encode and write validated rays (positive flux, unit directions)."""
+
+    def _check_rays(self, batch: RayBatch) -> None:  # noqa: B027 - optional hook
+        """Format-specific checks of validated rays before they are written (optional)."""
+
+    def _after_close(self) -> None:  # noqa: B027 - optional hook
+        """Called once the file is in place (for warnings about the content)."""
+
+    def _trailer_bytes(self) -> bytes:
+        """Bytes appended after the last ray at close (none by default)."""
+        return b""
+
+    # ------------------------------------------------------------------ properties
+
+    @property
+    def total_flux(self) -> float:
+        """Sum of the written ray fluxes so far, float64; W or lm."""
+        return self._flux_sum
+
+    @property
+    def closed(self) -> bool:
+        """True once :meth:`close` or :meth:`abort` has run."""
+        return self._state in ("closed", "aborted")
+
+    @property
+    def summary(self) -> WriteSummary | None:
+        """The :class:`WriteSummary` once the file is closed, else None."""
+        return self._summary
+
+    # ------------------------------------------------------------------ public API
+
+    def write(self, batch: RayBatch) -> int:
+        """Validate, normalise and write a batch of rays.
+
+        Parameters
+        ----------
+        batch
+            The rays.  Zero-flux rays are dropped; directions are renormalised.
+
+        Returns
+        -------
+        int
+            The number of rays written from this batch.
+
+        Raises
+        ------
+        RayFileError
+            If a ray has negative or non-finite flux, a non-finite position, direction
+            or wavelength, a negative wavelength or a zero direction (nothing of the
+            batch is written then and the writer stays usable; the message numbers the
+            ray from 0 over all rays passed to this writer), if the format cannot hold
+            a ray, or if writing fails (the writer is then aborted).
+        """
+        self._require_open("write()")
+        if not isinstance(batch, RayBatch):
+            raise TypeError(f"RayWriter.write: expected a RayBatch, got {type(batch).__name__}")
+        rays = self._prepare(batch)
+        if len(rays):
+            self._check_rays(rays)
+            assert self._fh is not None
+            try:
+                self._write_rays(self._fh, rays)
+            except OSError as exc:
+                self.abort()
+                raise RayFileError(self.path, f"cannot write: {os_reason(exc)}") from exc
+            except BaseException:
+                self.abort()  # part of the batch may be in the file: it cannot be finished
+                raise
+            self._account(rays)
+        self._n_seen += len(batch)
+        self.n_dropped += len(batch) - len(rays)
+        return len(rays)
+
+    def close(self) -> WriteSummary:
+        """Patch the header, flush, and rename the temporary file onto :attr:`path`.
+
+        Returns
+        -------
+        WriteSummary
+            What was written.  A second call returns the same summary.
+
+        Raises
+        ------
+        RayFileError
+            If the writer was aborted, or finishing the file fails (the temporary file
+            is removed then, and an existing file at :attr:`path` is left untouched).
+        """
+        if self._state == "closed":
+            assert self._summary is not None
+            return self._summary
+        self._require_open("close()")
+        assert self._fh is not None
+        sidecar_tmp: Path | None = None
+        try:
+            header = self._header_bytes()
+            if len(header) != self._header_len:
+                raise RuntimeError(
+                    f"{type(self).__name__}: header changed length "
+                    f"({self._header_len} -> {len(header)} bytes)"
+                )
+            if trailer := self._trailer_bytes():
+                self._fh.write(trailer)
+            self._fh.seek(0)
+            self._fh.write(header)
+            self._fh.flush()
+            os.fsync(self._fh.fileno())
+            self._fh.close()
+            if self._sidecar_text is not None:
+                sidecar_tmp = write_temp_text(sidecar_path(self.path), self._sidecar_text)
+            os.replace(self._tmp_path, self.path)
+            if sidecar_tmp is not None:
+                os.replace(sidecar_tmp, sidecar_path(self.path))
+        except OSError as exc:
+            if sidecar_tmp is not None:
+                unlink_quietly(sidecar_tmp)
+            self.abort()
+            raise RayFileError(self.path, f"cannot finish the file: {os_reason(exc)}") from exc
+        except BaseException:
+            if sidecar_tmp is not None:
+                unlink_quietly(sidecar_tmp)
+            self.abort()
+            raise
+        self._state = "closed"
+        self._summary = self._make_summary()
+        self._after_close()
+        return self._summary
+
+    def abort(self) -> None:
+        """Discard everything: close and remove the temporary file.  Idempotent.
+
+        An existing file at :attr:`path` is left untouched.
+        """
+        if self._state in ("closed", "aborted"):
+            return
+        self._state = "aborted"
+        if self._fh is not None:
+            try:
+                self._fh.close()
+            except OSError:
+                pass
+        unlink_quietly(self._tmp_path)
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+    def __del__(self) -> None:
+        # A writer dropped without close() leaves no temporary file behind.
+        if getattr(self, "_state", None) == "open":
+            self.abort()
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({str(self.path)!r}, {self.n_rays} rays, {self._state})"
+
+    # ------------------------------------------------------------------ internals
+
+    def _require_open(self, what: str) -> None:
+        if self._state != "open":
+            raise RayFileError(self.path, f"{what} on a writer that is already {self._state}")
+
+    def _prepare(self, batch: RayBatch) -> RayBatch:
+        """Check a batch, drop zero-flux rays and renormalise the directions (float32)."""
+        flux = batch.flux
+        good = np.isfinite(flux) & (flux >= 0)
+        if not good.all():
+            i = int(np.argmin(good))
+            what = "negative" if flux[i] < 0 else "not finite"
+            raise RayFileError(
+                self.path,
+                f"ray {self._n_seen + i} has flux {float(flux[i])!r} ({what}); "
+                "expected a finite flux >= 0",
+            )
+        for name in _FIELDS_CHECKED:
+            values = getattr(batch, name)
+            good = np.isfinite(values)
+            if name == "wavelength_nm":
+                good &= values >= 0
+            if not good.all():
+                i = int(np.argmin(good))
+                expected = "a finite wavelength >= 0 nm" if name == "wavelength_nm" else "finite"
+                raise RayFileError(
+                    self.path,
+                    f"ray {self._n_seen + i} has {name} = {float(values[i])!r}; expected {expected}",
+                )
+        keep = flux > 0
+        kept = keep.all()
+        if not kept:
+            batch = batch.take(keep)
+        l, m, n = batch.l, batch.m, batch.n  # noqa: E741 - direction cosine names
+        norm = np.sqrt(l * l + m * m + n * n)  # float32 throughout
+        good = np.isfinite(norm) & (norm > 0)
+        if not good.all():
+            i = int(np.argmin(good))
+            index = int(np.flatnonzero(keep)[i]) if not kept else i
+            raise RayFileError(
+                self.path,
+                f"ray {self._n_seen + index} has direction ({float(l[i])!r}, {float(m[i])!r}, "
+                f"{float(n[i])!r}), which cannot be normalised; expected a non-zero vector",
+            )
+        return RayBatch(
+            x_mm=batch.x_mm,
+            y_mm=batch.y_mm,
+            z_mm=batch.z_mm,
+            l=l / norm,
+            m=m / norm,
+            n=n / norm,
+            flux=batch.flux,
+            wavelength_nm=batch.wavelength_nm,
+            row=batch.row,
+            col=batch.col,
+        )
+
+    def _account(self, rays: RayBatch) -> None:
+        self.n_rays += len(rays)
+        self._flux_sum += float(np.sum(rays.flux, dtype=np.float64))
+        for axis, name in enumerate(("x_mm", "y_mm", "z_mm")):
+            values = getattr(rays, name)
+            self._lo[axis] = min(self._lo[axis], float(values.min()))
+            self._hi[axis] = max(self._hi[axis], float(values.max()))
+        wl = rays.wavelength_nm
+        self._wl_min = min(self._wl_min, float(wl.min()))
+        self._wl_max = max(self._wl_max, float(wl.max()))
+        if self._wl_distinct is not None:
+            self._wl_distinct = _merge_distinct(self._wl_distinct, wl, MAX_LISTED_WAVELENGTHS)
+
+    def _make_summary(self) -> WriteSummary:
+        if self.n_rays == 0:
+            wavelengths: tuple[float, ...] = ()
+            complete = True
+            bbox = None
+        else:
+            if self._wl_distinct is not None:
+                wavelengths = tuple(float(w) for w in self._wl_distinct)
+                complete = True
+            else:
+                wavelengths = (self._wl_min, self._wl_max)
+                complete = False
+            bbox = (
+                (float(self._lo[0]), float(self._lo[1]), float(self._lo[2])),
+                (float(self._hi[0]), float(self._hi[1]), float(self._hi[2])),
+            )
+        return WriteSummary(
+            path=self.path,
+            format=self.format_name,
+            n_rays=self.n_rays,
+            total_flux=self._flux_sum,
+            wavelengths_nm=wavelengths,
+            wavelengths_complete=complete,
+            bbox_mm=bbox,
+            units=self.units,
+            n_dropped=self.n_dropped,
+            metadata=self.metadata,
+        )
+
+    @property
+    def n_distinct_wavelengths(self) -> int | None:
+        """Distinct wavelengths written so far, or None when more than the listing limit."""
+        return None if self._wl_distinct is None else len(self._wl_distinct)
+
+
+def _merge_distinct(
+    known: NDArray[np.float32], values: NDArray[np.float32], limit: int
+) -> NDArray[np.float32] | None:
+    """``known`` ∪ unique(``values``), or None once that exceeds ``limit`` values.
+
+    Cheap for the usual few-band case: values already known are masked out with a
+    handful of comparisons instead of sorting the whole batch.
+    """
+    sample = np.unique(values[:4096])
+    known = np.union1d(known, sample)
+    if len(known) > limit:
+        return None
+    rest = values[~np.isin(values, known)]
+    if len(rest):
+        known = np.union1d(known, np.unique(rest))
+        if len(known) > limit:
+            return None
+    return known.astype(np.float32)
