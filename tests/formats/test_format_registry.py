@@ -9,8 +9,10 @@ import pytest
 from specsource.errors import OptionError
 from specsource.formats import (
     FORMATS,
+    FormatSpec,
     NpyWriter,
     TraceProWriter,
+    ZemaxReader,
     ZemaxWriter,
     infer_format,
     open_writer,
@@ -91,3 +93,10 @@ def test_open_writer_dispatch(tmp_path: Path) -> None:
     with pytest.raises(OptionError, match=r"^--format"):
         open_writer(tmp_path / "a.bin")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_spec_from_writer() -> None:
+    spec = FormatSpec.from_writer(ZemaxWriter, ZemaxReader(), description="z")
+    assert (spec.name, spec.suffixes, spec.description) == ("zemax", (".sdf", ".dat"), "z")
+    with pytest.raises(ValueError, match="NpyWriter writes 'npy' but ZemaxReader reads 'zemax'"):
+        FormatSpec.from_writer(NpyWriter, ZemaxReader(), description="")

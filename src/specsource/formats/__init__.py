@@ -17,9 +17,10 @@ Write with :func:`open_writer` (a context manager; atomic, streaming); read with
 only).  Readers recognise the format from the file's content, not its suffix.
 
 Modules: :mod:`~specsource.formats.writer` (the atomic streaming writer base),
-:mod:`~specsource.formats.reader` (the reader base), :mod:`~specsource.formats.registry`
+:mod:`~specsource.formats.reader` (the reader bases), :mod:`~specsource.formats.registry`
 (:data:`FORMATS` and the functions that dispatch through it),
-:mod:`~specsource.formats.sidecar` (the JSON sidecar), and one module per format.
+:mod:`~specsource.formats.sidecar` (the JSON sidecar), :mod:`~specsource.formats.records`
+(the float32 ray records the formats share), and one module per format.
 """
 
 from __future__ import annotations

@@ -26,19 +26,23 @@ but does not apply, the origin.
 
 from __future__ import annotations
 
-import os
 import struct
 import warnings
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, BinaryIO, Final
 
 import numpy as np
+from numpy.typing import NDArray
 
 from specsource.errors import RayFileError, SpecsourceWarning
-from specsource.formats.reader import RayFileInfo, RayReader
+from specsource.formats.reader import RecordReader
+from specsource.formats.records import (
+    WavelengthColumnWriter,
+    rays_from_table,
+    write_float32_records,
+)
 from specsource.formats.registry import FormatSpec, register_format
-from specsource.formats.writer import RayWriter, Units
 from specsource.rays import RayBatch
 
 __all__ = [
@@ -86,10 +90,9 @@ _UNIT_NAMES: Final = {
     6: "µm",
     7: "nm",
 }
-_ENCODE_RAYS: Final = 1 << 18  # rays per encoded block (bounded scratch memory)
 
 
-class LightToolsWriter(RayWriter):
+class LightToolsWriter(WavelengthColumnWriter):
     """Write a LightTools binary ray data file.
 
     Parameters
@@ -122,19 +125,12 @@ class LightToolsWriter(RayWriter):
 
     format_name = "lighttools"
     suffixes = (".ray",)
+    wavelength_unit = "nm"
 
-    def __init__(
-        self,
-        path: str | os.PathLike[str],
-        *,
-        wavelength_column: bool = True,
-        description: str = "",
-        units: Units = "radiometric",
-        metadata: Mapping[str, Any] | None = None,
-    ) -> None:
-        self.wavelength_column = bool(wavelength_column)
-        self.colour_info = WAVELENGTH if self.wavelength_column else NO_COLOUR
-        super().__init__(path, description=description, units=units, metadata=metadata)
+    @property
+    def colour_info(self) -> int:
+        """The header's colour info: 2 (wavelength per ray) or 0 (none)."""
+        return WAVELENGTH if self.wavelength_column else NO_COLOUR
 
     def _header_bytes(self) -> bytes:
         return _HEADER.pack(
@@ -163,40 +159,26 @@ class LightToolsWriter(RayWriter):
             )
 
     def _write_rays(self, fh: BinaryIO, batch: RayBatch) -> None:
-        n_floats = _RECORD_FLOATS[self.colour_info]
-        columns = (batch.x_mm, batch.y_mm, batch.z_mm, batch.l, batch.m, batch.n, batch.flux)
-        for start in range(0, len(batch), _ENCODE_RAYS):
-            stop = min(start + _ENCODE_RAYS, len(batch))
-            part = np.empty((stop - start, n_floats), "<f4")
-            for j, column in enumerate(columns):
-                part[:, j] = column[start:stop]
-            if self.wavelength_column:
-                part[:, 7] = batch.wavelength_nm[start:stop]
-            fh.write(memoryview(part).cast("B"))
+        write_float32_records(fh, batch, self.wavelength_field)
 
     def _after_close(self) -> None:
-        if not self.wavelength_column and self.n_rays and self._wl_min != self._wl_max:
-            distinct = self.n_distinct_wavelengths
-            count = f"{distinct} distinct wavelengths" if distinct else "many wavelengths"
+        if not self.wavelength_column and (lost := self._lost_wavelengths()):
             warnings.warn(
                 f"{self.path}: a LightTools file without colour info keeps no wavelength; the "
-                f"rays' {count} ({self._wl_min:g}-{self._wl_max:g} nm) were dropped. Write "
-                "with wavelength_column=True to keep them",
+                f"rays' {lost} were dropped. Write with wavelength_column=True to keep them",
                 SpecsourceWarning,
                 stacklevel=3,
             )
 
 
-class LightToolsReader(RayReader):
+class LightToolsReader(RecordReader):
     """Read LightTools binary ray data files (version 2, with positions, any length units)."""
 
     format_name = "lighttools"
-
-    def sniff(self, head: bytes, size: int) -> bool:
-        """True when the file starts with ``LTRF``."""
-        return head[:4] == SIGNATURE
+    magic = SIGNATURE
 
     def _header(self, path: Path) -> dict[str, Any]:
+        """Read and check the 44-byte header, the trailer and the file size."""
         size = path.stat().st_size
         minimum = HEADER_SIZE + len(TRAILER)
         if size < minimum:
@@ -271,20 +253,25 @@ class LightToolsReader(RayReader):
             "data_offset": HEADER_SIZE,
         }
 
-    def probe(self, path: Path) -> RayFileInfo:
-        """Read and check the 44-byte header, the trailer and the file size."""
-        header = self._header(path)
-        return RayFileInfo(
-            path=path,
-            format=self.format_name,
-            n_rays=header["n_rays"],
-            header=header,
-            units="photometric" if header["data_type"] == 1 else "radiometric",
-            has_wavelengths=header["colour_info"] == WAVELENGTH,
-        )
+    def _describe(self, header: dict[str, Any]) -> tuple[str, bool]:
+        units = "photometric" if header["data_type"] == 1 else "radiometric"
+        return units, header["colour_info"] == WAVELENGTH
+
+    def _layout(self, header: dict[str, Any]) -> tuple[int, int, int]:
+        return HEADER_SIZE, header["n_rays"], header["record_bytes"] // 4
+
+    def _rays(self, records: NDArray[np.float32], header: dict[str, Any]) -> RayBatch:
+        """The rays, positions in mm (the origin is not applied)."""
+        has_wavelength = records.shape[1] == 8
+        wl = records[:, 7] if has_wavelength else np.zeros(len(records), np.float32)
+        return rays_from_table(records, wl, mm_per_unit=_MM_PER_UNIT[header["length_units"]])
 
     def iter_chunks(self, path: Path, chunk_rays: int) -> Iterator[RayBatch]:
-        """Check the header, then yield the rays from a read-only memory map."""
+        """Check the header, then yield the rays from a read-only memory map.
+
+        Warns (:class:`~specsource.errors.SpecsourceWarning`) when the file's length
+        units are LightTools system units, read as mm.
+        """
         header = self._header(path)
         if header["length_units"] == 0 and header["n_rays"]:
             warnings.warn(
@@ -295,40 +282,11 @@ class LightToolsReader(RayReader):
             )
         return self._chunks(path, header, chunk_rays)
 
-    @staticmethod
-    def _chunks(path: Path, header: dict[str, Any], chunk_rays: int) -> Iterator[RayBatch]:
-        n_rays = header["n_rays"]
-        if n_rays == 0:
-            return
-        n_floats = header["record_bytes"] // 4
-        mm_per_unit = _MM_PER_UNIT[header["length_units"]]
-        records = np.memmap(path, "<f4", "r", offset=HEADER_SIZE, shape=(n_rays, n_floats))
-        try:
-            for start in range(0, n_rays, chunk_rays):
-                part = records[start : start + chunk_rays]
-                positions = part[:, 0:3]
-                if mm_per_unit != 1.0:
-                    positions = (positions.astype(np.float64) * mm_per_unit).astype(np.float32)
-                yield RayBatch(
-                    x_mm=positions[:, 0],
-                    y_mm=positions[:, 1],
-                    z_mm=positions[:, 2],
-                    l=part[:, 3],
-                    m=part[:, 4],
-                    n=part[:, 5],
-                    flux=part[:, 6],
-                    wavelength_nm=part[:, 7] if n_floats == 8 else np.zeros(len(part), np.float32),
-                )
-        finally:
-            del records
-
 
 LIGHTTOOLS = register_format(
-    FormatSpec(
-        name="lighttools",
-        writer=LightToolsWriter,
-        reader=LightToolsReader(),
-        suffixes=LightToolsWriter.suffixes,
+    FormatSpec.from_writer(
+        LightToolsWriter,
+        LightToolsReader(),
         description="LightTools binary ray data (.ray), wavelength per ray in nm",
     )
 )

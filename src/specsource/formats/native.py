@@ -14,8 +14,7 @@ sidecar ``<path without suffix>.json`` (:func:`write_sidecar`, :func:`read_sidec
 
 from __future__ import annotations
 
-import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, BinaryIO, Final
 
@@ -23,9 +22,10 @@ import numpy as np
 
 from specsource.errors import RayFileError
 from specsource.formats.reader import RayFileInfo, RayReader
+from specsource.formats.records import iter_records
 from specsource.formats.registry import FormatSpec, register_format
 from specsource.formats.sidecar import read_sidecar, sidecar_path, write_sidecar
-from specsource.formats.writer import RayWriter, Units
+from specsource.formats.writer import RayWriter
 from specsource.rays import RAY_DTYPE, RayBatch
 
 __all__ = [
@@ -80,33 +80,20 @@ class NpyWriter(RayWriter):
     format_name = "npy"
     suffixes = (".npy",)
 
-    def __init__(
-        self,
-        path: str | os.PathLike[str],
-        *,
-        description: str = "",
-        units: Units = "radiometric",
-        metadata: Mapping[str, Any] | None = None,
-    ) -> None:
-        super().__init__(path, description=description, units=units, metadata=metadata)
-
     def _header_bytes(self) -> bytes:
         return _npy_header(self.n_rays)
 
     def _write_rays(self, fh: BinaryIO, batch: RayBatch) -> None:
-        fh.write(memoryview(batch.to_records()).cast("B"))
+        fh.write(batch.to_records().data.cast("B"))
 
 
 class NpyReader(RayReader):
     """Read ``.npy`` ray files: 1-D structured arrays with (at least) the ray fields."""
 
     format_name = "npy"
+    magic = NPY_MAGIC
 
-    def sniff(self, head: bytes, size: int) -> bool:
-        """True when the file starts with the NumPy magic string."""
-        return head.startswith(NPY_MAGIC)
-
-    def _header(self, path: Path) -> tuple[np.dtype, int, int]:
+    def _header(self, path: Path) -> tuple[np.dtype[Any], int, int]:
         size = path.stat().st_size
         with open(path, "rb") as fh:
             try:
@@ -161,28 +148,13 @@ class NpyReader(RayReader):
     def iter_chunks(self, path: Path, chunk_rays: int) -> Iterator[RayBatch]:
         """Check the header, then yield the rays from a read-only memory map."""
         dtype, n_rays, offset = self._header(path)
-        return self._chunks(path, dtype, n_rays, offset, chunk_rays)
-
-    @staticmethod
-    def _chunks(
-        path: Path, dtype: np.dtype, n_rays: int, offset: int, chunk_rays: int
-    ) -> Iterator[RayBatch]:
-        if n_rays == 0:
-            return
-        records = np.memmap(path, dtype, "r", offset=offset, shape=(n_rays,))
-        try:
-            for start in range(0, n_rays, chunk_rays):
-                yield RayBatch.from_records(records[start : start + chunk_rays])
-        finally:
-            del records
+        return iter_records(path, dtype, offset, (n_rays,), chunk_rays, RayBatch.from_records)
 
 
 NPY = register_format(
-    FormatSpec(
-        name="npy",
-        writer=NpyWriter,
-        reader=NpyReader(),
-        suffixes=NpyWriter.suffixes,
+    FormatSpec.from_writer(
+        NpyWriter,
+        NpyReader(),
         description="specsource native .npy structured array (all fields, memory-mappable)",
     )
 )

@@ -21,7 +21,7 @@ exponents lie within -45..38, so two digits always suffice).
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["E6_WIDTH", "format_e6", "format_e6_lines", "parse_e6_lines"]
 
@@ -35,7 +35,7 @@ _TIE_TOLERANCE = 1e-7
 _BLOCK = 1 << 15
 
 
-def _words(chunks: list[bytes]) -> np.ndarray:
+def _words(chunks: list[bytes]) -> NDArray[np.uint16]:
     """Two-byte ASCII strings as little-endian uint16 words."""
     return np.frombuffer(b"".join(chunks), "<u2").copy()
 
@@ -50,7 +50,7 @@ _W_ESIGN = _words([b"E+", b"E-"])
 _W_CRLF = _words([b"\r\n"])[0]
 
 
-def format_e6(values: ArrayLike) -> np.ndarray:
+def format_e6(values: ArrayLike) -> NDArray[np.uint8]:
     """Format float32 values as fixed-width ``% .6E`` ASCII text.
 
     Parameters
@@ -76,7 +76,7 @@ def format_e6(values: ArrayLike) -> np.ndarray:
     return words.view(np.uint8)[..., 1:]
 
 
-def format_e6_lines(columns: ArrayLike) -> np.ndarray:
+def format_e6_lines(columns: ArrayLike) -> NDArray[np.uint8]:
     """Format a table of float32 values as text lines of ``% .6E`` fields.
 
     Parameters
@@ -106,7 +106,7 @@ def format_e6_lines(columns: ArrayLike) -> np.ndarray:
     return lines.view(np.uint8)
 
 
-def _format_words(v32: np.ndarray, out: np.ndarray) -> None:
+def _format_words(v32: NDArray[np.float32], out: NDArray[np.uint16]) -> None:
     """Write the 7 words of every value of ``v32`` into ``out`` (shape ``v32.shape + (7,)``)."""
     if not np.isfinite(v32).all():
         raise ValueError("format_e6: values must be finite")
@@ -121,7 +121,7 @@ def _format_words(v32: np.ndarray, out: np.ndarray) -> None:
         _format_block(v32[start : start + step], out[start : start + step])
 
 
-def _format_block(v32: np.ndarray, out: np.ndarray) -> None:
+def _format_block(v32: NDArray[np.float32], out: NDArray[np.uint16]) -> None:
     """Format one block of finite float32 values into its words (see :func:`format_e6`)."""
     a = np.abs(v32).astype(np.float64)
     # The binary exponent from the float32 bits gives the decimal exponent within one:
@@ -168,7 +168,7 @@ def _format_block(v32: np.ndarray, out: np.ndarray) -> None:
     out[..., 6] = _W_PAIR.take(np.abs(k))
 
 
-def parse_e6_lines(data: bytes, n_cols: int) -> np.ndarray | None:
+def parse_e6_lines(data: bytes, n_cols: int) -> NDArray[np.float64] | None:
     """Parse text in exactly the :func:`format_e6_lines` layout, vectorised.
 
     The fast path of the TracePro reader for files specsource wrote (any other text
@@ -212,7 +212,7 @@ _DIGIT_COLUMNS = np.array([2, 4, 5, 6, 7, 8, 9, 12, 13])
 _DIGIT_WEIGHTS = 10 ** np.arange(6, -1, -1, dtype=np.int64)
 
 
-def _parse_block(cells: np.ndarray, out: np.ndarray) -> bool:
+def _parse_block(cells: NDArray[np.uint8], out: NDArray[np.float64]) -> bool:
     """Parse (rows, cols, 14) field bytes into ``out``; False if the layout is not exact."""
     sign, exp_sign = cells[..., 1], cells[..., 11]
     if not (

@@ -67,6 +67,44 @@ class FormatSpec:
     suffixes: tuple[str, ...]
     description: str = ""
 
+    @classmethod
+    def from_writer(
+        cls, writer: type[RayWriter], reader: RayReader, *, description: str
+    ) -> FormatSpec:
+        """The spec of a format named and suffixed as its writer class says.
+
+        Parameters
+        ----------
+        writer
+            The writer class; its ``format_name`` and ``suffixes`` become the spec's.
+        reader
+            The reader, of the same ``format_name``.
+        description
+            One line for help texts.
+
+        Returns
+        -------
+        FormatSpec
+            The spec (not yet registered: see :func:`register_format`).
+
+        Raises
+        ------
+        ValueError
+            If the writer and the reader name different formats.
+        """
+        if reader.format_name != writer.format_name:
+            raise ValueError(
+                f"{writer.__name__} writes {writer.format_name!r} but "
+                f"{type(reader).__name__} reads {reader.format_name!r}"
+            )
+        return cls(
+            name=writer.format_name,
+            writer=writer,
+            reader=reader,
+            suffixes=writer.suffixes,
+            description=description,
+        )
+
 
 #: Registered formats by name (filled when :mod:`specsource.formats` is imported).
 FORMATS: dict[str, FormatSpec] = {}

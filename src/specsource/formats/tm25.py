@@ -49,16 +49,18 @@ import json
 import math
 import os
 import struct
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, BinaryIO, Final
 
 import numpy as np
+from numpy.typing import NDArray
 
 from specsource._version import __version__
 from specsource.errors import OptionError, RayFileError
-from specsource.formats.reader import RayFileInfo, RayReader
+from specsource.formats.reader import RecordReader
+from specsource.formats.records import rays_from_table, write_float32_records
 from specsource.formats.registry import FormatSpec, register_format
 from specsource.formats.sidecar import json_default
 from specsource.formats.writer import RayWriter, Units
@@ -120,7 +122,6 @@ _FLAG_NAMES: Final = (
     "spectrum_index",
 )
 _NAN: Final = float("nan")
-_ENCODE_RAYS: Final = 1 << 18  # rays per encoded block (bounded scratch memory)
 
 
 # --------------------------------------------------------------------------- text fields
@@ -415,31 +416,20 @@ class TM25Writer(RayWriter):
 
     def _write_rays(self, fh: BinaryIO, batch: RayBatch) -> None:
         per_ray = self.spectral_id == PER_RAY_WAVELENGTH
-        n_floats = 8 if per_ray else 7
-        columns = (batch.x_mm, batch.y_mm, batch.z_mm, batch.l, batch.m, batch.n, batch.flux)
-        for start in range(0, len(batch), _ENCODE_RAYS):
-            stop = min(start + _ENCODE_RAYS, len(batch))
-            part = np.empty((stop - start, n_floats), "<f4")
-            for j, column in enumerate(columns):
-                part[:, j] = column[start:stop]
-            if per_ray:
-                part[:, 7] = batch.wavelength_nm[start:stop]
-            fh.write(memoryview(part).cast("B"))
+        write_float32_records(fh, batch, "nm" if per_ray else None)
 
 
 # --------------------------------------------------------------------------- reader
 
 
-class TM25Reader(RayReader):
+class TM25Reader(RecordReader):
     """Read IES TM-25-13 ray files (any flags, spectral tables, labels and text)."""
 
     format_name = "tm25"
-
-    def sniff(self, head: bytes, size: int) -> bool:
-        """True when the file starts with ``TM25``."""
-        return head[:4] == FILE_TYPE
+    magic = FILE_TYPE
 
     def _header(self, path: Path) -> dict[str, Any]:
+        """Read and check the header, the variable blocks and the file size."""
         size = path.stat().st_size
         if size < DATA_OFFSET:
             raise RayFileError(
@@ -564,7 +554,7 @@ class TM25Reader(RayReader):
     def _variable_blocks(path: Path, fh: BinaryIO, size: int, header: dict[str, Any]) -> int:
         """Read the spectral tables, column labels and text; the offset of the rays."""
         offset = DATA_OFFSET
-        tables: list[dict[str, np.ndarray]] = []
+        tables: list[dict[str, NDArray[np.float32]]] = []
         for i in range(header["n_spectral_tables"]):
             if offset + 4 > size:
                 raise RayFileError(
@@ -623,65 +613,32 @@ class TM25Reader(RayReader):
         columns += header["column_labels"]
         return columns
 
-    def probe(self, path: Path) -> RayFileInfo:
-        """Read and check the header, the variable blocks and the file size."""
-        header = self._header(path)
-        return RayFileInfo(
-            path=path,
-            format=self.format_name,
-            n_rays=header["n_rays"],
-            header=header,
-            units="radiometric" if header["flags"]["radiant_flux"] else "photometric",
-            has_wavelengths=bool(header["flags"]["wavelength"]),
-        )
+    def _describe(self, header: dict[str, Any]) -> tuple[str, bool]:
+        flags = header["flags"]
+        units = "radiometric" if flags["radiant_flux"] else "photometric"
+        return units, bool(flags["wavelength"])
 
-    def iter_chunks(self, path: Path, chunk_rays: int) -> Iterator[RayBatch]:
-        """Check the header, then yield the rays from a read-only memory map."""
-        header = self._header(path)
-        return self._chunks(path, header, chunk_rays)
+    def _layout(self, header: dict[str, Any]) -> tuple[int, int, int]:
+        return header["data_offset"], header["n_rays"], len(header["columns"])
 
-    @staticmethod
-    def _chunks(path: Path, header: dict[str, Any], chunk_rays: int) -> Iterator[RayBatch]:
-        n_rays = header["n_rays"]
-        if n_rays == 0:
-            return
+    def _rays(self, records: NDArray[np.float32], header: dict[str, Any]) -> RayBatch:
+        """The rays (the columns other than position, direction, flux and λ are not read)."""
         columns = list(header["columns"])
-        flux_col = columns.index(
-            "radiant_flux" if header["flags"]["radiant_flux"] else "luminous_flux"
-        )
-        wl_col = columns.index("wavelength_nm") if header["flags"]["wavelength"] else None
-        single = header["single_wavelength_nm"]
-        constant = np.float32(
-            single if header["spectral_data_id"] == SINGLE_WAVELENGTH and single else 0.0
-        )
-        records = np.memmap(
-            path, "<f4", "r", offset=header["data_offset"], shape=(n_rays, len(columns))
-        )
-        try:
-            for start in range(0, n_rays, chunk_rays):
-                part = records[start : start + chunk_rays]
-                yield RayBatch(
-                    x_mm=part[:, 0],
-                    y_mm=part[:, 1],
-                    z_mm=part[:, 2],
-                    l=part[:, 3],
-                    m=part[:, 4],
-                    n=part[:, 5],
-                    flux=part[:, flux_col],
-                    wavelength_nm=(
-                        part[:, wl_col] if wl_col is not None else np.full(len(part), constant)
-                    ),
-                )
-        finally:
-            del records
+        flags = header["flags"]
+        flux_col = columns.index("radiant_flux" if flags["radiant_flux"] else "luminous_flux")
+        if flags["wavelength"]:
+            wl = records[:, columns.index("wavelength_nm")]
+        else:
+            single = header["single_wavelength_nm"]
+            constant = single if header["spectral_data_id"] == SINGLE_WAVELENGTH and single else 0
+            wl = np.full(len(records), np.float32(constant))
+        return rays_from_table(records, wl, flux_column=flux_col)
 
 
 TM25 = register_format(
-    FormatSpec(
-        name="tm25",
-        writer=TM25Writer,
-        reader=TM25Reader(),
-        suffixes=TM25Writer.suffixes,
+    FormatSpec.from_writer(
+        TM25Writer,
+        TM25Reader(),
         description="IES TM-25-13 ray file (.tm25ray), wavelength per ray in nm (or one)",
     )
 )

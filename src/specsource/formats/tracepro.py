@@ -33,20 +33,25 @@ converts positions to mm with the header's conversion factor, and reads in chunk
 from __future__ import annotations
 
 import io
-import os
 import re
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from itertools import islice
 from pathlib import Path
 from typing import Any, BinaryIO, Final
 
 import numpy as np
+from numpy.typing import NDArray
 
 from specsource.errors import RayFileError
 from specsource.formats.numtext import format_e6_lines, parse_e6_lines
 from specsource.formats.reader import RayFileInfo, RayReader
+from specsource.formats.records import (
+    WavelengthColumnWriter,
+    ascii_line,
+    ray_tables,
+    rays_from_table,
+)
 from specsource.formats.registry import FormatSpec, register_format
-from specsource.formats.writer import RayWriter, Units
 from specsource.rays import RayBatch
 
 __all__ = ["COLUMN_TITLES", "TRACEPRO", "TraceProReader", "TraceProWriter"]
@@ -62,13 +67,7 @@ _MAX_HEADER_LINES: Final = 64
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 
 
-def _text_line(text: str) -> str:
-    """One printable ASCII line (other characters become spaces or '?')."""
-    one_line = " ".join(text.splitlines())
-    return "".join(c if " " <= c <= "~" else "?" if ord(c) > 127 else " " for c in one_line)
-
-
-class TraceProWriter(RayWriter):
+class TraceProWriter(WavelengthColumnWriter):
     """Write a TracePro text ray source file.
 
     Parameters
@@ -89,24 +88,13 @@ class TraceProWriter(RayWriter):
 
     format_name = "tracepro"
     suffixes = (".txt",)
-
-    def __init__(
-        self,
-        path: str | os.PathLike[str],
-        *,
-        wavelength_column: bool = True,
-        description: str = "",
-        units: Units = "radiometric",
-        metadata: Mapping[str, Any] | None = None,
-    ) -> None:
-        self.wavelength_column = bool(wavelength_column)
-        super().__init__(path, description=description, units=units, metadata=metadata)
+    wavelength_unit = "um"
 
     def _header_bytes(self) -> bytes:
         count = f"{self.n_rays:>{_COUNT_WIDTH}d}"
         titles = COLUMN_TITLES + (" Wavelength" if self.wavelength_column else "")
         lines = [
-            "!! " + _text_line(self.description or "specsource ray source"),
+            "!! " + ascii_line(self.description or "specsource ray source"),
             f"# NbrRays Requested: {count},  NbrRays Generated: {count}",
             "Angular Range PolarBeg:   0.0000, PolarEnd: 180.0000, "
             "AzimuthBeg:   0.0000, AzimuthEnd: 360.0000",
@@ -123,16 +111,9 @@ class TraceProWriter(RayWriter):
             raise RayFileError(self.path, f"more than {_MAX_RAYS} rays for one TracePro file")
 
     def _write_rays(self, fh: BinaryIO, batch: RayBatch) -> None:
-        columns = [batch.x_mm, batch.y_mm, batch.z_mm, batch.l, batch.m, batch.n, batch.flux]
-        n_cols = 8 if self.wavelength_column else 7
-        for start in range(0, len(batch), _ENCODE_RAYS):
-            stop = min(start + _ENCODE_RAYS, len(batch))
-            table = np.empty((stop - start, n_cols), np.float32)
-            for j, column in enumerate(columns):
-                table[:, j] = column[start:stop]
-            if self.wavelength_column:
-                table[:, 7] = batch.wavelength_nm[start:stop] / np.float32(1000)
-            fh.write(memoryview(format_e6_lines(table)).cast("B"))
+        tables = ray_tables(batch, self.wavelength_field, block=_ENCODE_RAYS, dtype=np.float32)
+        for table in tables:
+            fh.write(format_e6_lines(table).data.cast("B"))
 
 
 def _floats(pattern: str, line: str, count: int) -> tuple[float, ...] | None:
@@ -157,9 +138,9 @@ def _parse_header_line(line: str, header: dict[str, Any]) -> None:
         header["nbr_rays_generated"] = int(m.group(1))
     lower = stripped.lower()
     if lower.startswith("angular range"):
-        values = re.findall(r":\s*(" + _NUMBER + ")", stripped)
-        if len(values) == 4:
-            header["angular_range_deg"] = tuple(float(v) for v in values)
+        found = re.findall(r":\s*(" + _NUMBER + ")", stripped)
+        if len(found) == 4:
+            header["angular_range_deg"] = tuple(float(v) for v in found)
     elif lower.startswith("rotation"):
         if (values := _floats(r"About[XYZ]", stripped, 3)) is not None:
             header["rotation_deg"] = values
@@ -313,7 +294,7 @@ class TraceProReader(RayReader):
         mm_per_unit = 1000.0 / header.get("conversion_factor_from_meters", 1000.0)
         n_read = 0
         if n_cols:
-            pending: list[np.ndarray] = []
+            pending: list[NDArray[np.float64]] = []
             n_pending = 0
             with open(path, "rb") as fh:
                 fh.seek(offset)
@@ -334,7 +315,9 @@ class TraceProReader(RayReader):
             raise RayFileError(path, _count_mismatch(expected, n_read))
 
     @staticmethod
-    def _parse(path: Path, lines: list[bytes], first_line_no: int, n_cols: int) -> np.ndarray:
+    def _parse(
+        path: Path, lines: list[bytes], first_line_no: int, n_cols: int
+    ) -> NDArray[np.float64]:
         data = b"".join(lines)
         if not data.strip():
             return np.zeros((0, n_cols))
@@ -360,27 +343,15 @@ class TraceProReader(RayReader):
         )
 
     @staticmethod
-    def _batch(table: np.ndarray, n_cols: int, mm_per_unit: float) -> RayBatch:
-        positions = table[:, 0:3] * mm_per_unit if mm_per_unit != 1.0 else table[:, 0:3]
+    def _batch(table: NDArray[np.float64], n_cols: int, mm_per_unit: float) -> RayBatch:
         wl = table[:, 7] * 1000.0 if n_cols == 8 else np.zeros(len(table))
-        return RayBatch(
-            x_mm=positions[:, 0].astype(np.float32),
-            y_mm=positions[:, 1].astype(np.float32),
-            z_mm=positions[:, 2].astype(np.float32),
-            l=table[:, 3].astype(np.float32),
-            m=table[:, 4].astype(np.float32),
-            n=table[:, 5].astype(np.float32),
-            flux=table[:, 6].astype(np.float32),
-            wavelength_nm=wl.astype(np.float32),
-        )
+        return rays_from_table(table, wl, mm_per_unit=mm_per_unit)
 
 
 TRACEPRO = register_format(
-    FormatSpec(
-        name="tracepro",
-        writer=TraceProWriter,
-        reader=TraceProReader(),
-        suffixes=TraceProWriter.suffixes,
+    FormatSpec.from_writer(
+        TraceProWriter,
+        TraceProReader(),
         description="TracePro text ray source file (.txt), wavelength column in µm",
     )
 )

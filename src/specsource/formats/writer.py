@@ -470,6 +470,22 @@ class RayWriter(abc.ABC):
         """Distinct wavelengths written so far, or None when more than the listing limit."""
         return None if self._wl_distinct is None else len(self._wl_distinct)
 
+    def _lost_wavelengths(self) -> str | None:
+        """What a format without per-ray wavelengths lost, for its warning at close.
+
+        Returns
+        -------
+        str or None
+            E.g. ``"3 distinct wavelengths (450-650 nm)"`` (``"many wavelengths"`` past
+            the listing limit) when the written rays had more than one wavelength, else
+            None.
+        """
+        if not self.n_rays or self._wl_min == self._wl_max:
+            return None
+        distinct = self.n_distinct_wavelengths
+        count = f"{distinct} distinct wavelengths" if distinct else "many wavelengths"
+        return f"{count} ({self._wl_min:g}-{self._wl_max:g} nm)"
+
 
 def _merge_distinct(
     known: NDArray[np.float32], values: NDArray[np.float32], limit: int

@@ -34,14 +34,16 @@ from __future__ import annotations
 import os
 import struct
 import warnings
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, BinaryIO, Final
 
 import numpy as np
+from numpy.typing import NDArray
 
 from specsource.errors import OptionError, RayFileError, SpecsourceWarning
-from specsource.formats.reader import RayFileInfo, RayReader
+from specsource.formats.reader import RecordReader
+from specsource.formats.records import ascii_line, rays_from_table, write_float32_records
 from specsource.formats.registry import FormatSpec, register_format
 from specsource.formats.writer import RayWriter, Units
 from specsource.rays import RayBatch
@@ -72,14 +74,11 @@ _MM_PER_UNIT: Final = {0: 1000.0, 1: 25.4, 2: 10.0, 3: 304.8, 4: 1.0}
 _UNIT_NAMES: Final = {0: "m", 1: "in", 2: "cm", 3: "ft", 4: "mm"}
 _MAX_RAYS: Final = 2**32 - 1
 _DESCRIPTION_BYTES: Final = 99
-_ENCODE_RAYS: Final = 1 << 18  # rays per encoded block (bounded scratch memory)
 
 
 def _description_field(text: str) -> bytes:
     """ASCII (others become ``?``), one line, at most 99 bytes, NUL-padded to 100."""
-    one_line = " ".join(text.splitlines())
-    clean = "".join(c if " " <= c <= "~" else "?" if ord(c) > 127 else " " for c in one_line)
-    return clean.encode("ascii")[:_DESCRIPTION_BYTES].ljust(100, b"\0")
+    return ascii_line(text).encode("ascii")[:_DESCRIPTION_BYTES].ljust(100, b"\0")
 
 
 class ZemaxWriter(RayWriter):
@@ -184,36 +183,25 @@ class ZemaxWriter(RayWriter):
             )
 
     def _write_rays(self, fh: BinaryIO, batch: RayBatch) -> None:
-        n_floats = _RECORD_FLOATS[self.ray_format]
-        columns = (batch.x_mm, batch.y_mm, batch.z_mm, batch.l, batch.m, batch.n, batch.flux)
-        for start in range(0, len(batch), _ENCODE_RAYS):
-            stop = start + _ENCODE_RAYS
-            part = np.empty((min(stop, len(batch)) - start, n_floats), "<f4")
-            for j, column in enumerate(columns):
-                part[:, j] = column[start:stop]
-            if self.ray_format == SPECTRAL:
-                part[:, 7] = batch.wavelength_nm[start:stop] / np.float32(1000)
-            fh.write(memoryview(part).cast("B"))
+        write_float32_records(fh, batch, "um" if self.ray_format == SPECTRAL else None)
         if self.ray_format == FLUX_ONLY:
             self._flux_wl_sum += float(
                 np.dot(batch.flux.astype(np.float64), batch.wavelength_nm.astype(np.float64))
             )
 
     def _after_close(self) -> None:
-        if self.ray_format == FLUX_ONLY and self.n_rays and self._wl_min != self._wl_max:
-            distinct = self.n_distinct_wavelengths
-            count = f"{distinct} distinct wavelengths" if distinct else "many wavelengths"
+        if self.ray_format == FLUX_ONLY and (lost := self._lost_wavelengths()):
             warnings.warn(
                 f"{self.path}: the Zemax flux-only format (0) keeps no per-ray wavelength; the "
-                f"rays' {count} ({self._wl_min:g}-{self._wl_max:g} nm) became one header "
-                f"wavelength, their flux-weighted mean {self.header_wavelength_um * 1000:.6g} nm. "
-                "Write a .sdf file (spectral format 2) to keep them",
+                f"rays' {lost} became one header wavelength, their flux-weighted mean "
+                f"{self.header_wavelength_um * 1000:.6g} nm. Write a .sdf file (spectral format "
+                "2) to keep them",
                 SpecsourceWarning,
                 stacklevel=3,
             )
 
 
-class ZemaxReader(RayReader):
+class ZemaxReader(RecordReader):
     """Read Zemax OpticStudio binary source files (format 0 or 2, any DimensionUnits)."""
 
     format_name = "zemax"
@@ -223,6 +211,7 @@ class ZemaxReader(RayReader):
         return len(head) >= 4 and int.from_bytes(head[:4], "little", signed=True) in IDENTIFIERS
 
     def _header(self, path: Path) -> dict[str, Any]:
+        """Read and check the 208-byte header and the file size."""
         size = path.stat().st_size
         if size < HEADER_SIZE:
             raise RayFileError(
@@ -275,63 +264,27 @@ class ZemaxReader(RayReader):
             "record_bytes": record,
         }
 
-    def probe(self, path: Path) -> RayFileInfo:
-        """Read and check the 208-byte header and the file size."""
-        header = self._header(path)
-        return RayFileInfo(
-            path=path,
-            format=self.format_name,
-            n_rays=header["nbr_rays"],
-            header=header,
-            units="photometric" if header["flux_type"] == 1 else "radiometric",
-            has_wavelengths=header["ray_format_type"] == SPECTRAL,
-        )
+    def _describe(self, header: dict[str, Any]) -> tuple[str, bool]:
+        units = "photometric" if header["flux_type"] == 1 else "radiometric"
+        return units, header["ray_format_type"] == SPECTRAL
 
-    def iter_chunks(self, path: Path, chunk_rays: int) -> Iterator[RayBatch]:
-        """Check the header, then yield the rays from a read-only memory map."""
-        header = self._header(path)
-        return self._chunks(path, header, chunk_rays)
+    def _layout(self, header: dict[str, Any]) -> tuple[int, int, int]:
+        return HEADER_SIZE, header["nbr_rays"], _RECORD_FLOATS[header["ray_format_type"]]
 
-    @staticmethod
-    def _chunks(path: Path, header: dict[str, Any], chunk_rays: int) -> Iterator[RayBatch]:
-        n_rays = header["nbr_rays"]
-        if n_rays == 0:
-            return
-        spectral = header["ray_format_type"] == SPECTRAL
-        n_floats = _RECORD_FLOATS[header["ray_format_type"]]
-        mm_per_unit = _MM_PER_UNIT[header["dimension_units"]]
-        wavelength_nm = np.float32(np.float64(np.float32(header["wavelength_um"])) * 1000.0)
-        records = np.memmap(path, "<f4", "r", offset=HEADER_SIZE, shape=(n_rays, n_floats))
-        try:
-            for start in range(0, n_rays, chunk_rays):
-                part = records[start : start + chunk_rays]
-                positions = part[:, 0:3]
-                if mm_per_unit != 1.0:
-                    positions = (positions.astype(np.float64) * mm_per_unit).astype(np.float32)
-                if spectral:
-                    wl = (part[:, 7].astype(np.float64) * 1000.0).astype(np.float32)
-                else:
-                    wl = np.full(len(part), wavelength_nm, np.float32)
-                yield RayBatch(
-                    x_mm=positions[:, 0],
-                    y_mm=positions[:, 1],
-                    z_mm=positions[:, 2],
-                    l=part[:, 3],
-                    m=part[:, 4],
-                    n=part[:, 5],
-                    flux=part[:, 6],
-                    wavelength_nm=wl,
-                )
-        finally:
-            del records
+    def _rays(self, records: NDArray[np.float32], header: dict[str, Any]) -> RayBatch:
+        """The rays, positions in mm, wavelengths in nm (format 0: the header's)."""
+        if header["ray_format_type"] == SPECTRAL:
+            wl = (records[:, 7].astype(np.float64) * 1000.0).astype(np.float32)
+        else:
+            wavelength_nm = np.float32(np.float64(np.float32(header["wavelength_um"])) * 1000.0)
+            wl = np.full(len(records), wavelength_nm, np.float32)
+        return rays_from_table(records, wl, mm_per_unit=_MM_PER_UNIT[header["dimension_units"]])
 
 
 ZEMAX = register_format(
-    FormatSpec(
-        name="zemax",
-        writer=ZemaxWriter,
-        reader=ZemaxReader(),
-        suffixes=ZemaxWriter.suffixes,
+    FormatSpec.from_writer(
+        ZemaxWriter,
+        ZemaxReader(),
         description="Zemax OpticStudio binary source file (.sdf spectral, .dat flux only)",
     )
 )
