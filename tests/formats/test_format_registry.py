@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from raysamples import random_batch
 
 from specsource.errors import OptionError
 from specsource.formats import (
@@ -14,9 +15,18 @@ from specsource.formats import (
     TraceProWriter,
     ZemaxReader,
     ZemaxWriter,
+    bytes_per_ray,
     infer_format,
     open_writer,
 )
+
+SUFFIXES = {
+    "lighttools": ".ray",
+    "npy": ".npy",
+    "tm25": ".tm25ray",
+    "tracepro": ".txt",
+    "zemax": ".sdf",
+}
 
 
 def test_registry() -> None:
@@ -95,8 +105,40 @@ def test_open_writer_dispatch(tmp_path: Path) -> None:
     assert list(tmp_path.iterdir()) == []
 
 
+def test_bytes_per_ray_figures() -> None:
+    assert {name: bytes_per_ray(name) for name in FORMATS} == {
+        "lighttools": 32,
+        "npy": 40,
+        "tm25": 32,
+        "tracepro": 114,
+        "zemax": 32,
+    }
+    assert bytes_per_ray(" TracePro ") == 114
+    for name, spec in FORMATS.items():
+        assert spec.bytes_per_ray == bytes_per_ray(name)
+
+
+@pytest.mark.parametrize("name", sorted(SUFFIXES))
+def test_bytes_per_ray_matches_what_the_default_writer_writes(tmp_path: Path, name: str) -> None:
+    sizes = []
+    for n in (0, 50):
+        path = tmp_path / f"{n}{SUFFIXES[name]}"
+        with open_writer(path, name) as writer:
+            writer.write(random_batch(n, wavelengths_nm=(450.0, 650.0)))
+        sizes.append(path.stat().st_size)
+    assert (sizes[1] - sizes[0]) / 50 == bytes_per_ray(name)
+
+
+def test_bytes_per_ray_of_an_unknown_format() -> None:
+    with pytest.raises(OptionError) as err:
+        bytes_per_ray("speos")
+    assert str(err.value) == (
+        "--format: unknown format 'speos'; expected one of lighttools, npy, tm25, tracepro, zemax"
+    )
+
+
 def test_spec_from_writer() -> None:
-    spec = FormatSpec.from_writer(ZemaxWriter, ZemaxReader(), description="z")
-    assert (spec.name, spec.suffixes, spec.description) == ("zemax", (".sdf", ".dat"), "z")
+    spec = FormatSpec.from_writer(ZemaxWriter, ZemaxReader(), bytes_per_ray=32, description="z")
+    assert (spec.name, spec.suffixes, spec.bytes_per_ray) == ("zemax", (".sdf", ".dat"), 32)
     with pytest.raises(ValueError, match="NpyWriter writes 'npy' but ZemaxReader reads 'zemax'"):
-        FormatSpec.from_writer(NpyWriter, ZemaxReader(), description="")
+        FormatSpec.from_writer(NpyWriter, ZemaxReader(), bytes_per_ray=40, description="")

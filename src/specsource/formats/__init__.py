@@ -15,6 +15,7 @@ format         suffixes (for writing)  content
 Write with :func:`open_writer` (a context manager; atomic, streaming); read with
 :func:`read_rays`, :func:`iter_rays` (bounded memory) or :func:`probe_rays` (header
 only).  Readers recognise the format from the file's content, not its suffix.
+:func:`bytes_per_ray` gives a format's file bytes per ray, for size estimates.
 
 Modules: :mod:`~specsource.formats.writer` (the atomic streaming writer base),
 :mod:`~specsource.formats.reader` (the reader bases), :mod:`~specsource.formats.registry`
@@ -31,6 +32,7 @@ from specsource.formats.reader import RayFileInfo, RayReader
 from specsource.formats.registry import (
     FORMATS,
     FormatSpec,
+    bytes_per_ray,
     infer_format,
     iter_rays,
     open_writer,
@@ -62,6 +64,7 @@ __all__ = [
     "WriteSummary",
     "ZemaxReader",
     "ZemaxWriter",
+    "bytes_per_ray",
     "infer_format",
     "iter_rays",
     "open_writer",

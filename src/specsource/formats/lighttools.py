@@ -287,6 +287,7 @@ LIGHTTOOLS = register_format(
     FormatSpec.from_writer(
         LightToolsWriter,
         LightToolsReader(),
+        bytes_per_ray=4 * _RECORD_FLOATS[WAVELENGTH],
         description="LightTools binary ray data (.ray), wavelength per ray in nm",
     )
 )

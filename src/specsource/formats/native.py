@@ -155,6 +155,7 @@ NPY = register_format(
     FormatSpec.from_writer(
         NpyWriter,
         NpyReader(),
+        bytes_per_ray=RAY_DTYPE.itemsize,
         description="specsource native .npy structured array (all fields, memory-mappable)",
     )
 )

@@ -1,9 +1,10 @@
 """The format registry, and the entry points that dispatch through it.
 
 :data:`FORMATS` maps each format name to its :class:`FormatSpec` (writer class, reader,
-suffixes); the format modules register themselves when :mod:`specsource.formats` is
-imported.  :func:`infer_format` and :func:`open_writer` pick a writer from a path's
-suffix or an explicit format name.
+suffixes, bytes per ray); the format modules register themselves when
+:mod:`specsource.formats` is imported.  :func:`infer_format` and :func:`open_writer`
+pick a writer from a path's suffix or an explicit format name; :func:`bytes_per_ray`
+sizes a file before it is written.
 
 :func:`read_rays`, :func:`iter_rays` (bounded memory) and :func:`probe_rays` (header
 only) recognise the format from the file's content — a Zemax binary file (int32 1010
@@ -29,11 +30,12 @@ from specsource.formats._files import os_reason
 from specsource.formats.reader import SNIFF_BYTES, RayFileInfo, RayReader
 from specsource.formats.sidecar import read_sidecar
 from specsource.formats.writer import UNITS, RayWriter
-from specsource.rays import RayBatch
+from specsource.rays import RAY_DTYPE, RayBatch
 
 __all__ = [
     "FORMATS",
     "FormatSpec",
+    "bytes_per_ray",
     "infer_format",
     "iter_rays",
     "open_writer",
@@ -59,6 +61,12 @@ class FormatSpec:
         Lower-case suffixes that select this format for writing.
     description
         One line for help texts.
+    bytes_per_ray
+        File bytes per ray as the writer writes them with its default options, the
+        header not counted (for size estimates before writing; see
+        :func:`bytes_per_ray`).  Exact for the binary formats; for text formats an
+        estimate.  Default: 40, the size of a :data:`~specsource.rays.RAY_DTYPE`
+        record.
     """
 
     name: str
@@ -66,10 +74,11 @@ class FormatSpec:
     reader: RayReader
     suffixes: tuple[str, ...]
     description: str = ""
+    bytes_per_ray: int = RAY_DTYPE.itemsize
 
     @classmethod
     def from_writer(
-        cls, writer: type[RayWriter], reader: RayReader, *, description: str
+        cls, writer: type[RayWriter], reader: RayReader, *, bytes_per_ray: int, description: str
     ) -> FormatSpec:
         """The spec of a format named and suffixed as its writer class says.
 
@@ -79,6 +88,8 @@ class FormatSpec:
             The writer class; its ``format_name`` and ``suffixes`` become the spec's.
         reader
             The reader, of the same ``format_name``.
+        bytes_per_ray
+            See the class parameters.
         description
             One line for help texts.
 
@@ -103,6 +114,7 @@ class FormatSpec:
             reader=reader,
             suffixes=writer.suffixes,
             description=description,
+            bytes_per_ray=bytes_per_ray,
         )
 
 
@@ -134,6 +146,15 @@ def _suffix_table() -> dict[str, str]:
     return {suffix: spec.name for spec in FORMATS.values() for suffix in spec.suffixes}
 
 
+def _known_name(format: str) -> str:
+    """``format`` as a key of :data:`FORMATS` (case and spaces do not matter)."""
+    name = str(format).strip().lower()
+    if name not in FORMATS:
+        names = ", ".join(sorted(FORMATS))
+        raise OptionError("--format", f"unknown format {format!r}; expected one of {names}")
+    return name
+
+
 def infer_format(path: str | os.PathLike[str], format: str | None = None) -> str:
     """The format to write ``path`` in: ``format`` if given, else from the suffix.
 
@@ -157,12 +178,9 @@ def infer_format(path: str | os.PathLike[str], format: str | None = None) -> str
         (``--format``) if ``format`` is not a known name, or it is None and the suffix
         is not a known one.
     """
-    names = ", ".join(sorted(FORMATS))
     if format is not None:
-        name = str(format).strip().lower()
-        if name not in FORMATS:
-            raise OptionError("--format", f"unknown format {format!r}; expected one of {names}")
-        return name
+        return _known_name(format)
+    names = ", ".join(sorted(FORMATS))
     p = Path(os.fspath(path))
     suffix = p.suffix.lower()
     table = _suffix_table()
@@ -205,6 +223,35 @@ def open_writer(
         If the file cannot be created.
     """
     return FORMATS[infer_format(path, format)].writer(path, **kwargs)
+
+
+def bytes_per_ray(format_name: str) -> int:
+    """File bytes per ray of a format, as its writer writes with default options.
+
+    For estimates of the file size before writing (``n_rays * bytes_per_ray(name)``;
+    the header, at most a few tens of kB, is not counted).
+
+    Parameters
+    ----------
+    format_name
+        A key of :data:`FORMATS` (case-insensitive), e.g. from :func:`infer_format`.
+
+    Returns
+    -------
+    int
+        The format's :attr:`FormatSpec.bytes_per_ray`: ``zemax`` 32 (``.sdf``, format
+        2; a flux-only ``.dat`` file takes 28), ``tm25`` 32 (28 for the
+        single-wavelength variant), ``lighttools`` 32 (28 without wavelengths),
+        ``npy`` 40, and ``tracepro`` 114 — an estimate for text: it is exact for the
+        8 fixed-width columns specsource writes (100 bytes for 7 columns), while
+        TracePro text from other tools varies.
+
+    Raises
+    ------
+    OptionError
+        (``--format``) if ``format_name`` is not a known format.
+    """
+    return FORMATS[_known_name(format_name)].bytes_per_ray
 
 
 def _resolve(path: str | os.PathLike[str], format: str | None) -> tuple[Path, FormatSpec]:

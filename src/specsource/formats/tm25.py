@@ -639,6 +639,7 @@ TM25 = register_format(
     FormatSpec.from_writer(
         TM25Writer,
         TM25Reader(),
+        bytes_per_ray=32,  # a wavelength per ray; 28 for the single-wavelength variant
         description="IES TM-25-13 ray file (.tm25ray), wavelength per ray in nm (or one)",
     )
 )

@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from specsource.errors import RayFileError
-from specsource.formats.numtext import format_e6_lines, parse_e6_lines
+from specsource.formats.numtext import E6_WIDTH, format_e6_lines, parse_e6_lines
 from specsource.formats.reader import RayFileInfo, RayReader
 from specsource.formats.records import (
     WavelengthColumnWriter,
@@ -352,6 +352,9 @@ TRACEPRO = register_format(
     FormatSpec.from_writer(
         TraceProWriter,
         TraceProReader(),
+        # An estimate for text: exact for specsource's 8 fixed-width columns (8 × 14
+        # characters + CR LF), 100 with 7 columns; other tools' TracePro text varies.
+        bytes_per_ray=8 * (1 + E6_WIDTH) + len(_NEWLINE),
         description="TracePro text ray source file (.txt), wavelength column in µm",
     )
 )

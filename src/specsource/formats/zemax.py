@@ -285,6 +285,7 @@ ZEMAX = register_format(
     FormatSpec.from_writer(
         ZemaxWriter,
         ZemaxReader(),
+        bytes_per_ray=4 * _RECORD_FLOATS[SPECTRAL],
         description="Zemax OpticStudio binary source file (.sdf spectral, .dat flux only)",
     )
 )
