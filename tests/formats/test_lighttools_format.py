@@ -132,7 +132,7 @@ def test_zero_flux_dropped_and_total_flux(tmp_path: Path) -> None:
     assert data[40:44] == f32(np.float32(np.sum(rays[:, 6], dtype=np.float64)))
     norm = np.sqrt(np.sum(rays[:, 3:6] * rays[:, 3:6], axis=1, dtype=np.float32))
     assert np.max(np.abs(norm - 1)) <= 1e-6
-    assert writer.summary is not None and writer.summary.n_dropped == 400 - len(kept)
+    assert writer.summary.n_dropped == 400 - len(kept)
 
 
 @pytest.mark.parametrize("wavelength_column", [True, False])

@@ -123,7 +123,7 @@ def test_writer_metadata_goes_to_sidecar_on_close_only(tmp_path: Path) -> None:
         writer.write(random_batch(2))
     assert json.loads((tmp_path / "ok.json").read_text()) == {"seed": 1}
     assert probe_rays(tmp_path / "ok.npy").metadata == {"seed": 1}
-    assert writer.summary is not None and writer.summary.metadata == {"seed": 1}
+    assert writer.summary.metadata == {"seed": 1}
     with pytest.raises(KeyError), open_writer(tmp_path / "bad.npy", metadata={"seed": 2}) as w:
         w.write(random_batch(2))
         raise KeyError("boom")

@@ -50,7 +50,6 @@ def test_zero_flux_rays_are_dropped(tmp_path: Path, name: str) -> None:
         assert writer.write(RayBatch.from_records(records)) == 66
         assert writer.write(RayBatch.from_records(records[:0])) == 0
     summary = writer.summary
-    assert summary is not None
     assert (summary.n_rays, summary.n_dropped) == (66, 34)
     back = read_rays(path)
     assert len(back) == header_count(path) == 66
@@ -224,7 +223,6 @@ def test_empty_file_is_valid(tmp_path: Path, name: str) -> None:
     with open_writer(tmp_path / name) as writer:
         pass
     summary = writer.summary
-    assert summary is not None
     assert (summary.n_rays, summary.total_flux, summary.bbox_mm) == (0, 0.0, None)
     assert summary.wavelengths_nm == ()
     assert len(read_rays(tmp_path / name)) == 0
@@ -236,7 +234,6 @@ def test_summary(tmp_path: Path) -> None:
     with open_writer(tmp_path / "s.sdf", description="d") as writer:
         writer.write(batch)
     s = writer.summary
-    assert s is not None
     assert (s.path, s.format, s.units) == (tmp_path / "s.sdf", "zemax", "radiometric")
     assert (s.wavelengths_nm, s.wavelengths_complete) == ((450.0, 650.0), True)
     pos = batch.positions_mm()
@@ -247,8 +244,21 @@ def test_summary(tmp_path: Path) -> None:
     with open_writer(tmp_path / "c.npy") as writer:
         writer.write(RayBatch.from_records(records))
     s = writer.summary
-    assert s is not None
     assert (s.wavelengths_nm, s.wavelengths_complete) == ((380.0, 780.0), False)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_summary_exists_once_closed(tmp_path: Path, name: str) -> None:
+    writer = open_writer(tmp_path / name)
+    writer.write(rays_for(name, 5))
+    with pytest.raises(RayFileError, match="no write summary: the writer is still open"):
+        _ = writer.summary
+    summary = writer.close()
+    assert writer.summary is summary and summary.n_rays == 5
+    aborted = open_writer(tmp_path / f"aborted{Path(name).suffix}")
+    aborted.abort()
+    with pytest.raises(RayFileError, match="no write summary: the writer was aborted"):
+        _ = aborted.summary
 
 
 def test_flux_only_warning_comes_after_the_file_is_complete(tmp_path: Path) -> None:

@@ -283,7 +283,7 @@ def test_zero_flux_dropped_and_header_totals(tmp_path: Path) -> None:
     path = tmp_path / "z.tm25ray"
     with open_writer(path, creation_date=DATE) as writer:
         assert writer.write(RayBatch.from_records(records)) == 225
-    assert writer.summary is not None and writer.summary.n_dropped == 75
+    assert writer.summary.n_dropped == 75
     data = path.read_bytes()
     assert len(data) == START + 225 * 32
     assert struct.unpack_from("<Q", data, 20)[0] == 225

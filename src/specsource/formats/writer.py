@@ -226,8 +226,21 @@ class RayWriter(abc.ABC):
         return self._state in ("closed", "aborted")
 
     @property
-    def summary(self) -> WriteSummary | None:
-        """The :class:`WriteSummary` once the file is closed, else None."""
+    def summary(self) -> WriteSummary:
+        """The :class:`WriteSummary` of the closed file: what :meth:`close` returned.
+
+        Raises
+        ------
+        RayFileError
+            If the writer is still open (the summary exists once :meth:`close` has
+            succeeded) or was aborted (nothing was written).
+        """
+        if self._summary is None:
+            if self._state == "aborted":
+                reason = "the writer was aborted and wrote nothing"
+            else:
+                reason = "the writer is still open; close() it first"
+            raise RayFileError(self.path, f"no write summary: {reason}")
         return self._summary
 
     # ------------------------------------------------------------------ public API
@@ -289,8 +302,7 @@ class RayWriter(abc.ABC):
             is removed then, and an existing file at :attr:`path` is left untouched).
         """
         if self._state == "closed":
-            assert self._summary is not None
-            return self._summary
+            return self.summary
         self._require_open("close()")
         assert self._fh is not None
         sidecar_tmp: Path | None = None
