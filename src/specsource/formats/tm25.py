@@ -45,24 +45,44 @@ find where the rays start, lays the record out from the flags, and checks
 
 from __future__ import annotations
 
-import json
-import math
 import os
 import struct
 from collections.abc import Iterable, Mapping
-from datetime import UTC, datetime
+from datetime import datetime
 from pathlib import Path
-from typing import Any, BinaryIO, Final
+from typing import Any, BinaryIO
 
 import numpy as np
 from numpy.typing import NDArray
 
 from specsource._version import __version__
 from specsource.errors import OptionError, RayFileError
+from specsource.formats._tm25_layout import (
+    DATA_OFFSET,
+    FIELD_BYTES,
+    FILE_TYPE,
+    FLAG_NAMES,
+    FLAGS,
+    HEADER,
+    HEADER_SIZE,
+    LABEL_BYTES,
+    NAN,
+    PER_RAY_WAVELENGTH,
+    SINGLE_WAVELENGTH,
+    TEXT_FIELD_CODE_POINTS,
+    TEXT_FIELDS,
+    VERSION,
+    as_text,
+    check_fixed_header,
+    date_field,
+    decode_utf32,
+    distinct_wavelengths,
+    metadata_defaults,
+    text_field,
+)
 from specsource.formats.reader import RecordReader
 from specsource.formats.records import rays_from_table, write_float32_records
 from specsource.formats.registry import FormatSpec, register_format
-from specsource.formats.sidecar import json_default
 from specsource.formats.writer import RayWriter, Units
 from specsource.rays import RayBatch
 
@@ -78,150 +98,6 @@ __all__ = [
     "TM25Reader",
     "TM25Writer",
 ]
-
-#: The first four bytes of every TM-25 file.
-FILE_TYPE: Final = b"TM25"
-#: The file version specsource writes and reads (TM-25-13).
-VERSION: Final = 2013
-#: Spectral data identifier: one wavelength (header) for all rays.
-SINGLE_WAVELENGTH: Final = 1
-#: Spectral data identifier: a wavelength column, nm, in every record.
-PER_RAY_WAVELENGTH: Final = 2
-#: The nine UTF-32 description fields (4.7.3.1-9), in file order, by their keyword names.
-TEXT_FIELDS: Final = (
-    "light_source_name",
-    "manufacturer",
-    "model_creator",
-    "creator",
-    "software",
-    "camera",
-    "operating_conditions",
-    "additional_info",
-    "data_reference",
-)
-#: Each description field holds at most this many code points (4000 bytes of UTF-32).
-TEXT_FIELD_CODE_POINTS: Final = 1000
-
-_HEADER = struct.Struct("<4s2i2fQ28s2i3f3i168x")
-_FLAGS = struct.Struct("<8i")
-_HEADER_SIZE: Final = 256
-_FIELD_BYTES: Final = 4 * TEXT_FIELD_CODE_POINTS
-#: Offset of the first variable block (and of the rays in specsource's files).
-DATA_OFFSET: Final = _HEADER_SIZE + _FLAGS.size + len(TEXT_FIELDS) * _FIELD_BYTES
-assert _HEADER.size == _HEADER_SIZE and DATA_OFFSET == 36288
-_LABEL_BYTES: Final = 512
-_DATE_BYTES: Final = 28
-_FLAG_NAMES: Final = (
-    "position",
-    "direction",
-    "radiant_flux",
-    "wavelength",
-    "luminous_flux",
-    "stokes",
-    "tristimulus",
-    "spectrum_index",
-)
-_NAN: Final = float("nan")
-
-
-# --------------------------------------------------------------------------- text fields
-
-
-def _text_field(text: str) -> bytes:
-    """UTF-32LE, at most 1000 code points, NUL-padded to 4000 bytes.
-
-    NUL characters (the field terminator) are dropped and lone surrogates (which
-    UTF-32 cannot hold) become U+FFFD.
-    """
-    clean = "".join("\ufffd" if 0xD800 <= ord(c) <= 0xDFFF else c for c in text if c != "\0")
-    return clean[:TEXT_FIELD_CODE_POINTS].encode("utf-32-le").ljust(_FIELD_BYTES, b"\0")
-
-
-def _decode_utf32(raw: bytes) -> str:
-    """A NUL-terminated (or full) UTF-32LE field; undecodable code points become U+FFFD."""
-    units = np.frombuffer(raw[: len(raw) // 4 * 4], "<u4")
-    end = np.flatnonzero(units == 0)
-    stop = int(end[0]) if len(end) else len(units)
-    return raw[: 4 * stop].decode("utf-32-le", errors="replace")
-
-
-def _as_text(option: str, value: object) -> str:
-    """A description field's text: str, path, or (compact JSON of) a mapping or list."""
-    if value is None:
-        return ""
-    if isinstance(value, str):
-        return value
-    if isinstance(value, os.PathLike):
-        return os.fspath(value)
-    if isinstance(value, Mapping | list | tuple):
-        try:
-            return json.dumps(value, separators=(",", ":"), default=json_default, allow_nan=False)
-        except (TypeError, ValueError) as exc:
-            raise OptionError(option, f"cannot be written as JSON: {exc}") from exc
-    raise OptionError(option, f"expected text, got {type(value).__name__}")
-
-
-def _metadata_defaults(metadata: Mapping[str, Any] | None) -> dict[str, Any]:
-    """Description fields taken from a convert()-style sidecar payload, when present."""
-    if not metadata:
-        return {}
-    out: dict[str, Any] = {}
-    image = metadata.get("image")
-    if isinstance(image, Mapping) and image.get("path") is not None:
-        out["data_reference"] = image["path"]
-    elif isinstance(image, str | os.PathLike):
-        out["data_reference"] = image
-    if metadata.get("options") is not None:
-        out["additional_info"] = metadata["options"]
-    return out
-
-
-def _date_field(option: str, value: datetime | str | None) -> bytes:
-    """The 28-byte creation-date field: ISO 8601 ASCII, NUL-padded."""
-    if value is None:
-        epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
-        value = datetime.fromtimestamp(int(epoch), UTC) if epoch.isdigit() else datetime.now(UTC)
-    if isinstance(value, datetime):
-        if value.tzinfo is not None:
-            value = value.astimezone(UTC)
-            text = value.strftime("%Y-%m-%dT%H:%M:%SZ")
-        else:
-            text = value.strftime("%Y-%m-%dT%H:%M:%S")
-    elif isinstance(value, str):
-        text = value
-    else:
-        raise OptionError(
-            option, f"expected a datetime or an ISO 8601 string, got {type(value).__name__}"
-        )
-    if len(text) > _DATE_BYTES or not all(" " <= c <= "~" for c in text):
-        raise OptionError(
-            option,
-            f"{text!r} is not an ASCII date of at most {_DATE_BYTES} characters "
-            "(e.g. '2025-01-01T12:00:00Z')",
-        )
-    return text.encode("ascii").ljust(_DATE_BYTES, b"\0")
-
-
-def _distinct_wavelengths(values: Iterable[float] | None) -> tuple[float, ...] | None:
-    """The hint's distinct float32 wavelengths, sorted; None when there is no hint."""
-    if values is None:
-        return None
-    try:
-        arr = np.asarray(list(values), np.float64).ravel()
-    except (TypeError, ValueError) as exc:
-        raise OptionError("wavelengths_nm", f"expected numbers (nm): {exc}") from exc
-    if not (np.isfinite(arr) & (arr > 0)).all():
-        raise OptionError(
-            "wavelengths_nm", f"expected finite wavelengths > 0 nm, got {arr.tolist()}"
-        )
-    if len(arr) == 0:
-        return None
-    return tuple(float(w) for w in np.unique(arr.astype(np.float32)))
-
-
-def _f32_or_none(value: float) -> float | None:
-    """A header real, with the NaN "unknown" sentinel as None."""
-    return None if math.isnan(value) else value
 
 
 # --------------------------------------------------------------------------- writer
@@ -301,7 +177,7 @@ class TM25Writer(RayWriter):
         units: Units = "radiometric",
         metadata: Mapping[str, Any] | None = None,
     ) -> None:
-        hint = _distinct_wavelengths(wavelengths_nm)
+        hint = distinct_wavelengths(wavelengths_nm)
         self.wavelengths_hint_nm = hint
         self.single_wavelength_nm: float | None = hint[0] if hint and len(hint) == 1 else None
         self.spectral_id = (
@@ -334,17 +210,17 @@ class TM25Writer(RayWriter):
         defaults = {
             "light_source_name": description,
             "software": f"specsource {__version__}",
-            **_metadata_defaults(metadata),
+            **metadata_defaults(metadata),
         }
         #: The description fields as written (before truncation), by name.
         self.text_fields: dict[str, str] = {
-            name: _as_text(name, given[name] if given[name] is not None else defaults.get(name))
+            name: as_text(name, given[name] if given[name] is not None else defaults.get(name))
             for name in TEXT_FIELDS
         }
         self._description_block = b"".join(
-            _text_field(self.text_fields[name]) for name in TEXT_FIELDS
+            text_field(self.text_fields[name]) for name in TEXT_FIELDS
         )
-        self._date = _date_field("creation_date", creation_date)
+        self._date = date_field("creation_date", creation_date)
         super().__init__(path, description=description, units=units, metadata=metadata)
 
     @property
@@ -358,19 +234,19 @@ class TM25Writer(RayWriter):
         if self.single_wavelength_nm is not None:
             single = lo = hi = self.single_wavelength_nm
         else:
-            single = _NAN
+            single = NAN
             if self.n_rays:
                 lo, hi = self._wl_min, self._wl_max
             elif self.wavelengths_hint_nm:
                 lo, hi = self.wavelengths_hint_nm[0], self.wavelengths_hint_nm[-1]
             else:
-                lo = hi = _NAN
-        header = _HEADER.pack(
+                lo = hi = NAN
+        header = HEADER.pack(
             FILE_TYPE,
             VERSION,
             self.creation_method,
-            total if photometric else _NAN,  # Φv, lm
-            _NAN if photometric else total,  # Φ, W
+            total if photometric else NAN,  # Φv, lm
+            NAN if photometric else total,  # Φ, W
             self.n_rays,
             self._date,
             0,  # ray start position: unknown
@@ -382,7 +258,7 @@ class TM25Writer(RayWriter):
             0,  # additional items
             0,  # additional text bytes
         )
-        flags = _FLAGS.pack(
+        flags = FLAGS.pack(
             1,  # position
             1,  # direction
             0 if photometric else 1,  # radiant flux
@@ -439,15 +315,15 @@ class TM25Reader(RecordReader):
             )
         with open(path, "rb") as fh:
             raw = fh.read(DATA_OFFSET)
-            v = _HEADER.unpack_from(raw)
-            flags = dict(zip(_FLAG_NAMES, _FLAGS.unpack_from(raw, _HEADER_SIZE), strict=True))
-            header = self._check_fixed(path, v, flags)
+            v = HEADER.unpack_from(raw)
+            flags = dict(zip(FLAG_NAMES, FLAGS.unpack_from(raw, HEADER_SIZE), strict=True))
+            header = check_fixed_header(path, v, flags)
             header.update(
                 {
-                    name: _decode_utf32(raw[offset : offset + _FIELD_BYTES])
+                    name: decode_utf32(raw[offset : offset + FIELD_BYTES])
                     for name, offset in zip(
                         TEXT_FIELDS,
-                        range(_HEADER_SIZE + _FLAGS.size, DATA_OFFSET, _FIELD_BYTES),
+                        range(HEADER_SIZE + FLAGS.size, DATA_OFFSET, FIELD_BYTES),
                         strict=True,
                     )
                 }
@@ -471,84 +347,6 @@ class TM25Reader(RecordReader):
         header["record_bytes"] = 4 * len(columns)
         header["data_offset"] = start
         return header
-
-    @staticmethod
-    def _check_fixed(path: Path, v: tuple[Any, ...], flags: dict[str, int]) -> dict[str, Any]:
-        """Check the 256-byte header and the flags; the header fields by name."""
-        (magic, version, method, phi_v, phi, n_rays, date, start_pos, spectral_id,
-         single, lo, hi, n_tables, n_items, text_bytes) = v  # fmt: skip
-        if magic != FILE_TYPE:
-            raise RayFileError(
-                path, f"file type {magic!r} at offset 0; expected b'TM25' (an IES TM-25 ray file)"
-            )
-        if version != VERSION:
-            raise RayFileError(
-                path,
-                f"version {version} at offset 4; expected 2013 (the TM-25-13 layout, the "
-                "only one documented)",
-            )
-        for offset, name in zip(range(256, 288, 4), _FLAG_NAMES, strict=True):
-            if flags[name] not in (0, 1):
-                raise RayFileError(
-                    path, f"{name} flag {flags[name]} at offset {offset}; expected 0 or 1"
-                )
-        if not (flags["position"] and flags["direction"]):
-            raise RayFileError(
-                path,
-                f"position and direction flags (offsets 256, 260) are {flags['position']}, "
-                f"{flags['direction']}; expected 1, 1 (every TM-25 ray has both)",
-            )
-        if not (flags["radiant_flux"] or flags["luminous_flux"]):
-            raise RayFileError(
-                path,
-                "neither the radiant nor the luminous flux flag (offsets 264, 272) is set; "
-                "expected at least one",
-            )
-        if spectral_id not in range(5):
-            raise RayFileError(
-                path, f"spectral data identifier {spectral_id} at offset 60; expected 0 to 4"
-            )
-        if spectral_id == SINGLE_WAVELENGTH and not single > 0:
-            raise RayFileError(
-                path,
-                f"single wavelength {single} nm at offset 64; expected > 0 with spectral data "
-                "identifier 1",
-            )
-        if spectral_id == PER_RAY_WAVELENGTH and not flags["wavelength"]:
-            raise RayFileError(
-                path,
-                "spectral data identifier 2 (wavelength per ray) but the wavelength flag "
-                "(offset 268) is 0",
-            )
-        if spectral_id in (3, 4) and n_tables < 1:
-            raise RayFileError(
-                path,
-                f"spectral data identifier {spectral_id} needs spectral tables, but their "
-                f"number (offset 76) is {n_tables}",
-            )
-        for offset, what, count in ((76, "spectral tables", n_tables),
-                                    (80, "additional items", n_items),
-                                    (84, "additional text bytes", text_bytes)):  # fmt: skip
-            if count < 0:
-                raise RayFileError(path, f"{what} {count} at offset {offset}; expected >= 0")
-        return {
-            "file_type": magic.decode("ascii"),
-            "version": version,
-            "creation_method": method,
-            "luminous_flux_lm": _f32_or_none(phi_v),
-            "radiant_flux_w": _f32_or_none(phi),
-            "n_rays": n_rays,
-            "creation_date": date.split(b"\0", 1)[0].decode("ascii", "replace"),
-            "ray_start_position": start_pos,
-            "spectral_data_id": spectral_id,
-            "single_wavelength_nm": _f32_or_none(single),
-            "min_wavelength_nm": _f32_or_none(lo),
-            "max_wavelength_nm": _f32_or_none(hi),
-            "n_spectral_tables": n_tables,
-            "n_additional_items": n_items,
-            "additional_text_bytes": text_bytes,
-            "flags": flags,
-        }
 
     @staticmethod
     def _variable_blocks(path: Path, fh: BinaryIO, size: int, header: dict[str, Any]) -> int:
@@ -575,7 +373,7 @@ class TM25Reader(RecordReader):
             offset += 4 + 8 * n_pairs
         offset = DATA_OFFSET + -(-(offset - DATA_OFFSET) // 32) * 32  # padded to 32 bytes
         n_items, text_bytes = header["n_additional_items"], header["additional_text_bytes"]
-        end = offset + _LABEL_BYTES * n_items + text_bytes
+        end = offset + LABEL_BYTES * n_items + text_bytes
         if end > size:
             raise RayFileError(
                 path,
@@ -584,8 +382,8 @@ class TM25Reader(RecordReader):
                 f"{text_bytes} text bytes) before any ray; truncated or not a TM-25 ray file",
             )
         fh.seek(offset)
-        labels = [_decode_utf32(fh.read(_LABEL_BYTES)) for _ in range(n_items)]
-        text = _decode_utf32(fh.read(text_bytes)) if text_bytes else ""
+        labels = [decode_utf32(fh.read(LABEL_BYTES)) for _ in range(n_items)]
+        text = decode_utf32(fh.read(text_bytes)) if text_bytes else ""
         offset = end
         header["spectral_tables"] = tables
         header["column_labels"] = labels
