@@ -433,12 +433,14 @@ class Job:
 
     def estimate(self, format: str | None = None) -> ConvertPlan:
         """The ray count, size and time a file of ``format`` (default: the config's) will take."""
+        from specsource.formats import bytes_per_ray
+
         fmt = format or self.config.format or "npy"
         return ConvertPlan(
             n_rays=self.n_rays,
             rays_per_wavelength=self.rays_per_wavelength,
             format=fmt,
-            estimated_bytes=self.n_rays * _BYTES_PER_RAY.get(fmt, 40),
+            estimated_bytes=self.n_rays * bytes_per_ray(fmt),
             notes=self.notes,
         )
 
@@ -620,7 +622,6 @@ class Job:
                 step(len(batch))
         self.timings["write"] = time.perf_counter() - t_write - self.timings.get("generate", 0.0)
         summary = writer.summary
-        assert summary is not None
         sidecar = write_sidecar(
             output,
             {
@@ -686,9 +687,6 @@ def _wavelength_record(per_wavelength: dict[float, int], summary: Any) -> dict[s
     if getattr(summary, "wavelengths_complete", False):
         return {"distinct_nm": wl}
     return {"min_nm": min(wl) if wl else None, "max_nm": max(wl) if wl else None}
-
-
-_BYTES_PER_RAY = {"zemax": 32, "tracepro": 114, "npy": 40, "tm25": 32, "lighttools": 32}
 
 
 def crop_scene(scene: Any, nx: int, ny: int, crop: tuple[int, int, int, int]) -> Any:
