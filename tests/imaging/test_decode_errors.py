@@ -82,7 +82,7 @@ def test_zero_byte_file(tmp_path, suffix):
 
 
 def test_unreadable_file_simulated(tmp_path, monkeypatch):
-    from specsource.imaging import decode
+    from specsource.imaging import _checks
 
     path = tmp_path / "secret.png"
     path.write_bytes(_random_png_bytes())
@@ -90,7 +90,7 @@ def test_unreadable_file_simulated(tmp_path, monkeypatch):
     def denied(*args, **kwargs):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(decode, "open", denied, raising=False)
+    monkeypatch.setattr(_checks, "open", denied, raising=False)
     assert _error(path) == "cannot read the file: Permission denied"
 
 

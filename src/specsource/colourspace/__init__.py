@@ -5,12 +5,15 @@ One concern per module:
 - :mod:`~specsource.colourspace.detect` — which space, by which rule (``DESIGN.md`` §6);
 - :mod:`~specsource.colourspace.icc` — our ICC matrix/TRC reader and writer (v2, v4);
 - :mod:`~specsource.colourspace.lcms` — LittleCMS (Pillow) for lookup-table profiles;
-- :mod:`~specsource.colourspace.png` — PNG ``cICP``/``iCCP``/``sRGB``/``cHRM``/``gAMA``;
 - :mod:`~specsource.colourspace.cicp` — ITU-T H.273 code points (video tags, PNG cICP);
 - :mod:`~specsource.colourspace.spaces` — named spaces, working spaces, conversions;
 - :mod:`~specsource.colourspace.transfer` — transfer functions (colour-science);
 - :mod:`~specsource.colourspace.ocio` — named OCIO spaces via OpenImageIO;
 - :mod:`~specsource.colourspace.linearisation` — :func:`linearise` and :class:`LinearImage`.
+
+The PNG colour chunks (``cICP``, ``iCCP``, ``sRGB``, ``cHRM``, ``gAMA``) are read by the
+decode stage (:mod:`specsource.imaging.png`) into :attr:`Image.metadata
+<specsource.imaging.image.Image.metadata>`; colour management reads them from there.
 
 Names load on first use, so ``import specsource.colourspace`` stays light.
 """

@@ -29,10 +29,10 @@ that names the file.
 
 from __future__ import annotations
 
+import math
 import operator
 import os
 import re
-import stat
 import struct
 import threading
 import warnings
@@ -42,8 +42,19 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from specsource.errors import ImageError, OptionError, SpecsourceWarning
+from specsource.imaging._checks import (
+    EXPECTED_FORMATS,
+    VIDEO_SUFFIXES,
+    check_budget,
+    check_file,
+    check_size,
+    check_time,
+    is_video,
+)
 from specsource.imaging.image import Image
 from specsource.imaging.layers import select_layer
+from specsource.imaging.png import read_png_colour
+from specsource.imaging.video import probe_video, read_video_frame
 
 if TYPE_CHECKING:
     from collections.abc import Iterator
@@ -62,16 +73,7 @@ DEFAULT_MAX_PIXELS: int = 1 << 28
 #: Largest decoded pixel array :func:`read_image` allows by default, in bytes (4 GiB).
 DEFAULT_MAX_BYTES: int = 1 << 32
 
-#: The formats named in messages (OpenImageIO reads a few more).
-_EXPECTED = "PNG, JPEG, BMP, GIF, TIFF, HDR, EXR"
-
-_NOT_READABLE = f"not a readable image ({_EXPECTED})"
-
-#: Suffixes of video containers (decoded with PyAV, see :mod:`specsource.imaging.video`).
-_VIDEO_SUFFIXES = frozenset(
-    {".mov", ".mp4", ".m4v", ".avi", ".mkv", ".webm", ".mpg", ".mpeg", ".mxf", ".wmv", ".flv",
-     ".ts", ".mts", ".m2ts", ".y4m"}
-)  # fmt: skip
+_NOT_READABLE = f"not a readable image ({EXPECTED_FORMATS})"
 
 #: OpenImageIO readers that do not read a picture from the file.
 _REFUSED_FORMATS = {
@@ -202,13 +204,11 @@ def read_image(
     OptionError
         Both ``frame`` and ``time_s`` given, or ``layer`` not in the file.
     """
-    p, head = _check_file(path)
+    p, head = check_file(path)
     frame = _check_frame(p, frame)
     if time_s is not None and frame != 0:
         raise OptionError("--time", "give --frame or --time, not both")
-    if _is_video(p):
-        from specsource.imaging.video import read_video_frame
-
+    if is_video(p):
         if layer is not None:
             raise OptionError("--layer", f"{p} is a video; layers apply to OpenEXR files")
         return read_video_frame(
@@ -228,8 +228,8 @@ def read_image(
         return select_layer(
             read_image(p, frame=frame, max_pixels=max_pixels, max_bytes=max_bytes), str(layer)
         )
-    max_pixels = _check_budget(p, "max_pixels", max_pixels)
-    max_bytes = _check_budget(p, "max_bytes", max_bytes)
+    max_pixels = check_budget(p, "max_pixels", max_pixels)
+    max_bytes = check_budget(p, "max_bytes", max_bytes)
     _check_gif_screen(p, head, max_pixels=max_pixels, max_bytes=max_bytes)
 
     with _opened(p, max_pixels=max_pixels, max_bytes=max_bytes) as inp:
@@ -251,11 +251,7 @@ def read_image(
             raise ImageError(p, f"corrupt or truncated image data ({fmt}): {_clean(early, p)}")
         pixels = _read_pixels(p, inp, spec, frame, fmt)
         # Everything from this frame's spec before seeking on to count the frames.
-        stored = _stored_type(spec)
-        metadata = _metadata(spec)
-        metadata["specsource:stored_type"] = str(stored)
-        names = _channel_names(spec)
-        _add_stored_names(metadata, spec, names)
+        stored, metadata, names = _header(spec)
         with _LIMITS_LOCK, _oiio_limits(max_bytes):
             frames, frames_error = _count_frames(inp, start=frame + 1, spec=spec)
     _warn_frames(p, frames, frames_error)
@@ -307,20 +303,16 @@ def probe_image(
         The file is missing, a directory, unreadable, empty, not an image or a
         video, or its header is corrupt.
     """
-    p, head = _check_file(path)
-    max_pixels = _check_budget(p, "max_pixels", max_pixels)
-    max_bytes = _check_budget(p, "max_bytes", max_bytes)
-    if _is_video(p):
+    p, head = check_file(path)
+    max_pixels = check_budget(p, "max_pixels", max_pixels)
+    max_bytes = check_budget(p, "max_bytes", max_bytes)
+    if is_video(p):
         return _probe_video(p, max_pixels=max_pixels, max_bytes=max_bytes)
     _check_gif_screen(p, head, max_pixels=max_pixels, max_bytes=max_bytes)
     with _opened(p, max_pixels=max_pixels, max_bytes=max_bytes) as inp:
         spec = inp.spec()
         fmt = inp.format_name()
-        stored = _stored_type(spec)
-        metadata = _metadata(spec)
-        metadata["specsource:stored_type"] = str(stored)
-        names = _channel_names(spec)
-        _add_stored_names(metadata, spec, names)
+        stored, metadata, names = _header(spec)
         width, height, channels = int(spec.width), int(spec.height), int(spec.nchannels)
         is_float = _read_type(spec)[1] != "uint"
         with _LIMITS_LOCK, _oiio_limits(max_bytes):
@@ -345,13 +337,7 @@ def probe_image(
 # --------------------------------------------------------------------------- video, time, parts
 
 
-def _is_video(p: str) -> bool:
-    return os.path.splitext(p)[1].lower() in _VIDEO_SUFFIXES
-
-
 def _probe_video(p: str, *, max_pixels: int, max_bytes: int) -> ImageInfo:
-    from specsource.imaging.video import probe_video
-
     v = probe_video(p, max_pixels=max_pixels, max_bytes=max_bytes)
     channels = 4 if v.has_alpha else 3
     names = ("R", "G", "B", "A")[:channels]
@@ -390,14 +376,7 @@ def _frame_durations(p: str, *, max_pixels: int, max_bytes: int) -> list[float]:
 
 
 def _frame_at_time(p: str, time_s: float, *, max_pixels: int, max_bytes: int) -> int:
-    import math
-
-    try:
-        t = float(time_s)
-    except (TypeError, ValueError):
-        raise OptionError("--time", f"expected seconds (a number), got {time_s!r}") from None
-    if not math.isfinite(t) or t < 0:
-        raise OptionError("--time", f"expected a time of 0 s or more, got {time_s!r}")
+    t = check_time(time_s)
     durations = _frame_durations(p, max_pixels=max_pixels, max_bytes=max_bytes)
     if any(math.isnan(d) for d in durations):
         raise ImageError(
@@ -430,21 +409,24 @@ def _find_part(p: str, name: str, *, max_pixels: int, max_bytes: int) -> int | N
     return None
 
 
-def _add_stored_names(metadata: dict[str, Any], spec: Any, names: tuple[str, ...]) -> None:
-    stored = []
-    for i in range(int(spec.nchannels)):
-        try:
-            stored.append(_text(str(spec.channel_name(i))) or f"C{i}")
-        except UnicodeDecodeError:
-            stored.append(f"C{i}")
-    if tuple(stored) != names:
-        metadata["specsource:stored_channel_names"] = tuple(stored)
+def _header(spec: Any) -> tuple[Any, dict[str, Any], tuple[str, ...]]:
+    """(widest stored sample type, metadata, channel names) of the current sub-image.
+
+    The metadata holds ``specsource:stored_type`` and, where the names read from the
+    file differ from ``channel_names``, ``specsource:stored_channel_names``.
+    """
+    stored = _stored_type(spec)
+    metadata = _metadata(spec)
+    metadata["specsource:stored_type"] = str(stored)
+    file_names = _stored_names(spec)
+    names = _channel_names(spec, file_names)
+    if file_names != names:
+        metadata["specsource:stored_channel_names"] = file_names
+    return stored, metadata, names
 
 
 def _add_png_colour(p: str, metadata: dict[str, Any]) -> None:
     """PNG colour chunks OpenImageIO does not report (cHRM, sRGB), read from the file."""
-    from specsource.colourspace.png import read_png_colour
-
     try:
         chunks = read_png_colour(p)
     except OSError:
@@ -471,34 +453,6 @@ def _add_png_colour(p: str, metadata: dict[str, Any]) -> None:
 # --------------------------------------------------------------------------- checks
 
 
-def _check_file(path: str | os.PathLike[str]) -> tuple[str, bytes]:
-    """The path as a string and the file's first bytes, after checking it is a readable file."""
-    try:
-        p = os.fspath(path)
-    except TypeError:
-        raise ImageError(path, "expected a file path (str or os.PathLike)") from None
-    if not isinstance(p, str):
-        p = os.fsdecode(p)
-    try:
-        st = os.stat(p)
-    except FileNotFoundError:
-        raise ImageError(p, "no such file; expected an image file") from None
-    except OSError as exc:
-        raise ImageError(p, f"cannot access the file: {exc.strerror or exc}") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise ImageError(p, "is a directory; expected an image file")
-    if not stat.S_ISREG(st.st_mode):
-        raise ImageError(p, "is not a regular file; expected an image file")
-    try:
-        with open(p, "rb") as fh:
-            head = fh.read(16)
-    except OSError as exc:
-        raise ImageError(p, f"cannot read the file: {exc.strerror or exc}") from None
-    if st.st_size == 0:
-        raise ImageError(p, f"empty file (0 bytes); expected an image ({_EXPECTED})")
-    return p, head
-
-
 def _check_gif_screen(p: str, head: bytes, *, max_pixels: int, max_bytes: int) -> None:
     """Check a GIF's logical screen against the budget before OpenImageIO opens it.
 
@@ -509,7 +463,7 @@ def _check_gif_screen(p: str, head: bytes, *, max_pixels: int, max_bytes: int) -
     if head[:6] not in (b"GIF87a", b"GIF89a") or len(head) < 10:
         return
     w, h = struct.unpack("<HH", head[6:10])
-    _check_size(p, w, h, 4, 1, max_pixels=max_pixels, max_bytes=max_bytes)
+    check_size(p, w, h, 4, 1, max_pixels=max_pixels, max_bytes=max_bytes)
 
 
 def _check_frame(p: str, frame: int) -> int:
@@ -520,16 +474,6 @@ def _check_frame(p: str, frame: int) -> int:
     if f < 0:
         raise ImageError(p, f"frame {f} requested; expected a frame index of 0 or more")
     return f
-
-
-def _check_budget(p: str, name: str, value: int) -> int:
-    try:
-        v = operator.index(value)
-    except TypeError:
-        raise ImageError(p, f"{name} must be an integer, got {value!r}") from None
-    if v < 1:
-        raise ImageError(p, f"{name} must be at least 1, got {v}")
-    return v
 
 
 def _check_spec(p: str, spec: Any, *, max_pixels: int, max_bytes: int) -> None:
@@ -543,26 +487,7 @@ def _check_spec(p: str, spec: Any, *, max_pixels: int, max_bytes: int) -> None:
         raise ImageError(
             p, f"header claims a {w}x{h} image with {c} channels; expected at least 1x1x1"
         )
-    _check_size(p, w, h, c, _read_type(spec)[2], max_pixels=max_pixels, max_bytes=max_bytes)
-
-
-def _check_size(
-    p: str, w: int, h: int, c: int, itemsize: int, *, max_pixels: int, max_bytes: int
-) -> None:
-    n = w * h
-    if n > max_pixels:
-        raise ImageError(
-            p,
-            f"image is {w}x{h} = {n} pixels, over the pixel budget of {max_pixels} pixels "
-            "(max_pixels); refused before decoding",
-        )
-    nbytes = n * c * itemsize
-    if nbytes > max_bytes:
-        raise ImageError(
-            p,
-            f"image is {w}x{h} with {c} channels = {nbytes} bytes decoded, over the memory "
-            f"budget of {max_bytes} bytes (max_bytes); refused before decoding",
-        )
+    check_size(p, w, h, c, _read_type(spec)[2], max_pixels=max_pixels, max_bytes=max_bytes)
 
 
 # --------------------------------------------------------------------------- OpenImageIO
@@ -642,8 +567,8 @@ class _opened:
             detail = text.split(" Possible corrupt input?")[0].split(" If this is a valid")[0]
             return f"image is over the pixel budget ({budget}); refused before decoding: {detail}"
         suffix = os.path.splitext(p)[1].lower()
-        if suffix in _VIDEO_SUFFIXES:
-            return f"video input is not supported yet; expected a still image ({_EXPECTED})"
+        if suffix in VIDEO_SUFFIXES:
+            return f"video input is not supported yet; expected a still image ({EXPECTED_FORMATS})"
         return f"{_NOT_READABLE}: {text or 'no decoder recognises its contents'}"
 
     def __exit__(self, *exc: object) -> None:
@@ -814,15 +739,22 @@ def _read_pixels(p: str, inp: Any, spec: Any, frame: int, fmt: str) -> np.ndarra
 # --------------------------------------------------------------------------- naming, metadata
 
 
-def _channel_names(spec: Any) -> tuple[str, ...]:
-    n = int(spec.nchannels)
-    alpha = int(spec.alpha_channel)
+def _stored_names(spec: Any) -> tuple[str, ...]:
+    """The channel names as the file stores them (``C<i>`` where unnamed or undecodable)."""
     names: list[str] = []
-    for i in range(n):
+    for i in range(int(spec.nchannels)):
         try:
             names.append(_text(str(spec.channel_name(i))) or f"C{i}")
         except UnicodeDecodeError:
             names.append(f"C{i}")
+    return tuple(names)
+
+
+def _channel_names(spec: Any, stored: tuple[str, ...]) -> tuple[str, ...]:
+    """The stored names with alpha renamed ``"A"`` and a lone colour channel ``"Y"``."""
+    n = int(spec.nchannels)
+    alpha = int(spec.alpha_channel)
+    names = list(stored)
     if 0 <= alpha < n:
         names[alpha] = "A"
     colour = [i for i in range(n) if i != alpha]

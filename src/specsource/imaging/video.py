@@ -18,7 +18,7 @@ tags go into ``metadata`` (``video:color_primaries``, ``video:color_trc``...) an
 
 from __future__ import annotations
 
-import math
+import operator
 import os
 from dataclasses import dataclass
 from fractions import Fraction
@@ -27,15 +27,16 @@ from typing import Any
 import numpy as np
 
 from specsource.errors import ImageError, OptionError
+from specsource.imaging._checks import (
+    VIDEO_SUFFIXES,
+    check_budget,
+    check_file,
+    check_size,
+    check_time,
+)
 from specsource.imaging.image import Image
 
 __all__ = ["VIDEO_SUFFIXES", "VideoInfo", "probe_video", "read_video_frame"]
-
-#: Suffixes decoded with PyAV.
-VIDEO_SUFFIXES = frozenset(
-    {".mov", ".mp4", ".m4v", ".avi", ".mkv", ".webm", ".mpg", ".mpeg", ".mxf", ".wmv", ".flv",
-     ".ts", ".mts", ".m2ts", ".y4m"}
-)  # fmt: skip
 
 #: PyAV/FFmpeg matrix codes (AVColorSpace) this module converts with.
 _MATRICES = {1: "BT.709", 4: "FCC", 5: "BT.601", 6: "BT.601", 7: "SMPTE 240M", 9: "BT.2020"}
@@ -188,12 +189,10 @@ def _header(p: str, container: Any, st: Any) -> dict[str, Any]:
     return md
 
 
-def _check_budget(p: str, w: int, h: int, max_pixels: int, max_bytes: int) -> None:
-    from specsource.imaging.decode import _check_size
-
+def _check_frame_size(p: str, w: int, h: int, max_pixels: int, max_bytes: int) -> None:
     if w < 1 or h < 1:
         raise ImageError(p, f"video stream claims a {w}x{h} frame; expected at least 1x1")
-    _check_size(p, w, h, 4, 4, max_pixels=max_pixels, max_bytes=max_bytes)
+    check_size(p, w, h, 4, 4, max_pixels=max_pixels, max_bytes=max_bytes)
 
 
 def probe_video(
@@ -206,9 +205,7 @@ def probe_video(
     ImageError
         The file is not a readable video or has no video stream.
     """
-    from specsource.imaging.decode import _check_file
-
-    p, _ = _check_file(path)
+    p, _ = check_file(path)
     container = _open(p)
     try:
         st = _stream(p, container)
@@ -282,19 +279,16 @@ def read_video_frame(
     OptionError
         Both ``frame`` and ``time_s`` are given, or one of them is not a number.
     """
-    from specsource.imaging.decode import _check_budget as _budget_arg
-    from specsource.imaging.decode import _check_file
-
-    p, _ = _check_file(path)
+    p, _ = check_file(path)
     index, seconds = _check_selection(frame, time_s)
-    max_pixels = _budget_arg(p, "max_pixels", max_pixels)
-    max_bytes = _budget_arg(p, "max_bytes", max_bytes)
+    max_pixels = check_budget(p, "max_pixels", max_pixels)
+    max_bytes = check_budget(p, "max_bytes", max_bytes)
     av = _av()
     container = _open(p)
     try:
         st = _stream(p, container)
         cc = st.codec_context
-        _check_budget(p, int(cc.width), int(cc.height), max_pixels, max_bytes)
+        _check_frame_size(p, int(cc.width), int(cc.height), max_pixels, max_bytes)
         md = _header(p, container, st)
         fps = _fps(st)
         frames = _count_frames(p, st)
@@ -348,18 +342,10 @@ def _check_selection(frame: int | None, time_s: float | None) -> tuple[int, floa
     if frame is not None and time_s is not None:
         raise OptionError("--time", "give --frame or --time, not both")
     if time_s is not None:
-        try:
-            t = float(time_s)
-        except (TypeError, ValueError):
-            raise OptionError("--time", f"expected seconds (a number), got {time_s!r}") from None
-        if not math.isfinite(t) or t < 0:
-            raise OptionError("--time", f"expected a time of 0 s or more, got {time_s!r}")
-        return 0, t
+        return 0, check_time(time_s)
     if frame is None:
         return 0, None
     try:
-        import operator
-
         f = operator.index(frame)
     except TypeError:
         raise OptionError("--frame", f"expected a frame index (integer), got {frame!r}") from None
