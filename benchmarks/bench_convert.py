@@ -24,8 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -87,21 +85,10 @@ def _run(code: str, *args: str) -> dict:
 
 
 def machine() -> str:
-    """A one-line description of this machine."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:
-        cores = os.cpu_count()
-    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
-    return f"{cpu}, {cores} cores, Python {platform.python_version()}, load average {load}"
+    """A one-line description of this machine (:func:`specsource.bench.machine.machine_line`)."""
+    from specsource.bench.machine import describe_machine, machine_line
+
+    return machine_line(describe_machine())
 
 
 #: Spectral cases: the wizard's geometry, the mode switched to spectral.

@@ -26,3 +26,11 @@ def test_example_toml_holds_the_manuals_wizard_values(example_toml):
     t = cfg.target
     assert (t.shape, t.radius_mm, t.center_mm) == ("circle", 50, (0, 0, 8))
     assert cfg.rgb3.rays_per_pixel == 1
+
+
+def test_examples_dir_holds_the_example_and_its_settings(example_png, example_toml):
+    from specsource.examples import EXAMPLE_IMAGE, MANUAL_SETTINGS, examples_dir
+
+    d = examples_dir()
+    assert (d / EXAMPLE_IMAGE).read_bytes() == example_png.read_bytes()
+    assert (d / MANUAL_SETTINGS).read_bytes() == example_toml.read_bytes()

@@ -8,7 +8,6 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from specsource.spectra import upsample
-from specsource.spectra.benchmark import benchmark_upsampling
 
 WL = np.arange(360.0, 831.0, 10.0)
 unit = arrays(np.float64, (8, 3), elements=st.floats(0.0, 1.0))
@@ -40,10 +39,3 @@ def test_subnormal_inputs_stay_finite(rgb):
     s = upsample(rgb, wavelengths_nm=WL, refine=1)
     assert np.all(np.isfinite(s)) and np.all(s >= 0)
 
-
-def test_benchmark_runs_small():
-    r = benchmark_upsampling(2048, chunk=512, repeats=1, colour_api_colours=20)
-    methods = {row["method"] for row in r["rows"]}
-    assert methods == {"jakob2019", "mallett2019", "otsu2018", "smits1999"}
-    assert all(row["colours_per_s"] > 0 for row in r["rows"])
-    assert {a["method"] for a in r["colour_api"]} == methods

@@ -9,13 +9,19 @@
 :mod:`.spectral_error`     RMSE against the measured ColorChecker reflectances
 :mod:`.dispersion`         a white slit through the F2 prism against a continuous reference
 :mod:`.baselines`          import floor, colour-science's per-colour API, the manual's own job
+:mod:`.upsample_speed`     colours per second of each upsampling method against colour-science
+:mod:`.decode_speed`       decode + linearise against OpenImageIO's (PyAV's) bare decode
+:mod:`.timing`             best-of-N wall-clock timing
 :mod:`.runner`             :func:`run_bench`: all of the above, the rows
 :mod:`.report`             JSON, definitions, Pareto fronts, the markdown report
 :mod:`.chart`              the Pareto chart (PNG, no Matplotlib)
 :mod:`.machine`            the machine's description
 =========================  ===================================================================
 
-Names load on first use, so ``import specsource.bench`` stays light.
+All benchmark code of the library lives here; the scripts that run it and print tables are
+in ``benchmarks/`` (``bench_settings.py``, ``bench_convert.py``, ``bench_render.py``,
+``bench_decode.py``, ``bench_upsample.py``).  Names load on first use, so
+``import specsource.bench`` stays light.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@
   colour-science, OpenImageIO, NumPy): the memory floor of every ``peak_mb``;
 * ``colour-api`` — colour-science's per-colour recovery functions against specsource's
   vectorised upsampling on the same random colours
-  (:func:`specsource.spectra.benchmark.benchmark_upsampling`);
+  (:func:`specsource.bench.upsample_speed.benchmark_upsampling`);
 * ``manual`` — the manual's own job (its 150 × 100 example at 150 rays per pixel, about
   2.7 million rays, TracePro text), which the manual says "will take several minutes" and
   makes a file of about 170 MB.
@@ -53,7 +53,7 @@ def import_floor() -> dict[str, Any]:
 
 def colour_api(n_colours: int, api_colours: int) -> dict[str, Any]:
     """specsource's upsampling rate against colour-science's per-colour API, same colours."""
-    from specsource.spectra.benchmark import benchmark_upsampling
+    from specsource.bench.upsample_speed import benchmark_upsampling
 
     result = benchmark_upsampling(n_colours, repeats=1, colour_api_colours=api_colours)
     ours = {}
@@ -79,22 +79,17 @@ def colour_api(n_colours: int, api_colours: int) -> dict[str, Any]:
 def manual_example(work_dir: str, rays_per_pixel: int = 150) -> dict[str, Any]:
     """The manual's 150-rays-per-pixel job, TracePro text (the manual's format)."""
     from specsource import convert
-    from specsource.cli.demo import examples_dir
     from specsource.config import build_config, load_toml
+    from specsource.examples import EXAMPLE_IMAGE, MANUAL_SETTINGS, examples_dir
 
     examples = examples_dir()
-    cfg = build_config(
-        load_toml(examples / "manual_example.toml") | {"rays-per-pixel": rays_per_pixel}
-    )
+    settings = load_toml(examples / MANUAL_SETTINGS)
+    cfg = build_config(settings | {"rays-per-pixel": rays_per_pixel})
     out = Path(work_dir) / "manual-example.txt"
     warm = Path(work_dir) / "manual-warm.txt"
-    convert(
-        examples / "colorchecker.png",
-        warm,
-        build_config(load_toml(examples / "manual_example.toml")),
-    )
+    convert(examples / EXAMPLE_IMAGE, warm, build_config(settings))
     t = time.perf_counter()
-    result = convert(examples / "colorchecker.png", out, cfg)
+    result = convert(examples / EXAMPLE_IMAGE, out, cfg)
     seconds = time.perf_counter() - t
     row = {
         "rays_per_pixel": rays_per_pixel,

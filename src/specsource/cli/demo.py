@@ -7,20 +7,9 @@ from typing import Annotated
 
 import typer
 
+from specsource.examples import examples_dir
+
 __all__ = ["demo_command", "examples_dir"]
-
-
-def examples_dir() -> Path:
-    """The bundled examples (inside the installed package, or ``data/examples`` of a checkout)."""
-    here = Path(__file__).resolve()
-    for candidate in (here.parents[1] / "data" / "examples", here.parents[3] / "data" / "examples"):
-        if (candidate / "colorchecker.png").is_file():
-            return candidate
-    from specsource.errors import SpecsourceError
-
-    raise SpecsourceError(
-        "the bundled example data/examples/colorchecker.png is missing from this installation"
-    )
 
 
 def demo_command(

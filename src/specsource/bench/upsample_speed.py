@@ -10,21 +10,13 @@ colours in the same run, so that the ratio is measured, not quoted.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from specsource.bench.timing import best_time
+
 __all__ = ["benchmark_upsampling"]
-
-
-def _best(fn: Callable[[], Any], repeats: int) -> float:
-    best = np.inf
-    for _ in range(max(1, repeats)):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
 
 
 def benchmark_upsampling(
@@ -93,7 +85,7 @@ def benchmark_upsampling(
                     )
                     model.evaluate(wl)
 
-            dt = _best(run, repeats)
+            dt = best_time(run, repeats)
             rows.append(
                 {
                     "method": method,
@@ -123,7 +115,7 @@ def benchmark_upsampling(
         }
         for method, fn in loops.items():
             with quiet_colour():
-                dt = _best(fn, 1)
+                dt = best_time(fn, 1)
             ours = max(
                 r["colours_per_s"]
                 for r in rows

@@ -1,37 +1,32 @@
 """Decode + linearise throughput against OpenImageIO's bare read of the same file.
 
-``python -m specsource.imaging.benchmark [DIR]`` writes a 4K (3840 x 2160) 8-bit PNG
-with an Adobe RGB ICC profile, a 4K half-float OpenEXR and a 1080p H.264 video into
-``DIR`` (a temporary folder by default) and prints, for each, megapixels per second
-of OpenImageIO's (or PyAV's) bare decode and of ``read_image`` + ``linearise``.
+:func:`benchmark_decoding` writes a 4K (3840 x 2160) 8-bit PNG with an Adobe RGB ICC
+profile, a 4K half-float OpenEXR and a 1080p H.264 video into a folder and measures, for
+each, megapixels per second of OpenImageIO's (or PyAV's) bare decode and of
+:func:`~specsource.imaging.decode.read_image` +
+:func:`~specsource.colourspace.linearisation.linearise`, in the same run.
+``benchmarks/bench_decode.py`` prints the table.
 """
 
 from __future__ import annotations
 
-import sys
-import tempfile
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
-__all__ = ["run_benchmark"]
+from specsource.bench.timing import best_time
 
-
-def _best(fn: Any, repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
+__all__ = ["benchmark_decoding"]
 
 
-def _write(path: Path, pixels: np.ndarray, fmt: str, icc: bytes | None = None) -> Path:
+def _write(path: Path, pixels: npt.NDArray[Any], fmt: str, icc: bytes | None = None) -> Path:
     import OpenImageIO as oiio
 
     out = oiio.ImageOutput.create(str(path))
+    if out is None:
+        raise OSError(f"{path}: OpenImageIO cannot write this format: {oiio.geterror()}")
     spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], fmt)
     if icc is not None:
         spec.attribute(
@@ -65,8 +60,15 @@ def _video(path: Path, w: int, h: int, frames: int) -> Path:
     return path
 
 
-def run_benchmark(folder: str | Path, repeat: int = 3) -> list[dict[str, Any]]:
+def benchmark_decoding(folder: str | Path, repeat: int = 3) -> list[dict[str, Any]]:
     """Time bare decodes and ``read_image`` + ``linearise``; one row per file.
+
+    Parameters
+    ----------
+    folder
+        Where the three test files are written (about 60 MB).
+    repeat
+        Best of this many runs per measurement.
 
     Returns
     -------
@@ -85,6 +87,7 @@ def run_benchmark(folder: str | Path, repeat: int = 3) -> list[dict[str, Any]]:
     rng = np.random.default_rng(0)
     w, h = 3840, 2160
     adobe = sp.lookup_space("Adobe RGB (1998)")
+    assert adobe is not None
     profile = icc.build_profile(adobe.primaries, adobe.white, adobe.transfer, description="Adobe")
     y, x = np.mgrid[0:h, 0:w]
     px = np.stack([x % 256, y % 256, (x // 16 + y // 16) % 256], axis=-1).astype(np.uint8)
@@ -94,6 +97,8 @@ def run_benchmark(folder: str | Path, repeat: int = 3) -> list[dict[str, Any]]:
 
     def bare_oiio(path: Path) -> None:
         inp = oiio.ImageInput.open(str(path))
+        if inp is None:
+            raise OSError(f"{path}: OpenImageIO cannot read it: {oiio.geterror()}")
         inp.read_image(oiio.UNKNOWN)
         inp.close()
 
@@ -108,8 +113,8 @@ def run_benchmark(folder: str | Path, repeat: int = 3) -> list[dict[str, Any]]:
     rows = []
     for path, bare, mpx in ((png, bare_oiio, w * h / 1e6), (exr, bare_oiio, w * h / 1e6),
                             (mov, bare_av, 1920 * 1080 / 1e6)):  # fmt: skip
-        t_bare = _best(lambda p=path, b=bare: b(p), repeat)
-        t_ours = _best(lambda p=path: linearise(read_image(p)), repeat)
+        t_bare = best_time(lambda p=path, b=bare: b(p), repeat)
+        t_ours = best_time(lambda p=path: linearise(read_image(p)), repeat)
         rows.append({
             "file": path.name,
             "megapixels": round(mpx, 3),
@@ -118,18 +123,3 @@ def run_benchmark(folder: str | Path, repeat: int = 3) -> list[dict[str, Any]]:
             "ratio": round(t_ours / t_bare, 2),
         })  # fmt: skip
     return rows
-
-
-def main(argv: list[str] | None = None) -> None:
-    """Print the benchmark table."""
-    args = sys.argv[1:] if argv is None else argv
-    with tempfile.TemporaryDirectory() as tmp:
-        rows = run_benchmark(args[0] if args else tmp)
-    print(f"{'file':<20} {'Mpx':>6} {'bare Mpx/s':>11} {'ours Mpx/s':>11} {'ours/bare time':>15}")
-    for r in rows:
-        print(f"{r['file']:<20} {r['megapixels']:>6} {r['bare_mpx_s']:>11} "
-              f"{r['specsource_mpx_s']:>11} {r['ratio']:>15}")  # fmt: skip
-
-
-if __name__ == "__main__":
-    main()

@@ -7,9 +7,9 @@ import pytest
 
 @pytest.mark.slow
 def test_benchmark_runs_and_reports(tmp_path, capsys):
-    from specsource.imaging.benchmark import run_benchmark
+    from specsource.bench.decode_speed import benchmark_decoding
 
-    rows = run_benchmark(tmp_path, repeat=2)
+    rows = benchmark_decoding(tmp_path, repeat=2)
     assert [r["file"] for r in rows] == ["bench_4k.png", "bench_4k.exr", "bench_1080p.mp4"]
     for r in rows:
         assert r["bare_mpx_s"] > 0 and r["specsource_mpx_s"] > 0
