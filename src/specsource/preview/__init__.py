@@ -42,7 +42,7 @@ __all__ = [
 
 _LAZY = {
     "IdealLens": "specsource.preview.ideal",
-    "render_ideal": "specsource.preview.ideal",
+    "render_ideal": "specsource.preview.renderer",
     "ImageGrid": "specsource.preview.renderer",
     "RenderResult": "specsource.preview.renderer",
     "RenderStats": "specsource.preview.renderer",

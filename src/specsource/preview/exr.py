@@ -15,10 +15,11 @@ This is a minimal writer for the renderer; channels are always written C-contigu
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.errors import SpecsourceError
 
@@ -34,10 +35,10 @@ def fichet_channel_name(wavelength_nm: float, layer: str = "S0") -> str:
 
 def write_spectral_exr(
     path: str | os.PathLike[str],
-    bands: np.ndarray,
-    wavelengths_nm: Sequence[float],
+    bands: npt.ArrayLike,
+    wavelengths_nm: npt.ArrayLike,
     *,
-    rgb: np.ndarray | None = None,
+    rgb: npt.ArrayLike | None = None,
     attributes: Mapping[str, object] | None = None,
 ) -> Path:
     """Write a spectral image (atomically).
@@ -48,7 +49,7 @@ def write_spectral_exr(
         Output ``.exr`` file.
     bands : (B, H, W) array_like
         One image per band (band irradiance, W·m⁻²).
-    wavelengths_nm : (B,) sequence of float
+    wavelengths_nm : (B,) array_like of float
         Band wavelengths, nm (distinct).
     rgb : (H, W, 3) array_like, optional
         Preview channels ``R, G, B``.
@@ -71,7 +72,7 @@ def write_spectral_exr(
     if not path.parent.is_dir():
         raise SpecsourceError(f"{path}: directory {path.parent} does not exist")
     cube = np.asarray(bands, np.float32)
-    wl = [float(v) for v in wavelengths_nm]
+    wl = [float(v) for v in np.asarray(wavelengths_nm, np.float64).reshape(-1)]
     if cube.ndim != 3 or cube.shape[0] != len(wl):
         raise ValueError(f"bands: expected ({len(wl)}, H, W), got shape {cube.shape}")
     channels: dict[str, np.ndarray] = {}
@@ -81,9 +82,9 @@ def write_spectral_exr(
             raise ValueError(f"wavelengths_nm: {lam} nm appears twice")
         channels[name] = np.ascontiguousarray(cube[k])
     if rgb is not None:
-        rgb = np.asarray(rgb, np.float32)
+        preview = np.asarray(rgb, np.float32)
         for k, name in enumerate("RGB"):
-            channels[name] = np.ascontiguousarray(rgb[..., k])
+            channels[name] = np.ascontiguousarray(preview[..., k])
     header: dict[str, object] = {
         "compression": OpenEXR.ZIP_COMPRESSION,
         "type": OpenEXR.scanlineimage,

@@ -18,8 +18,6 @@ longitudinal chromatic aberration ``f_F − f_C ≈ −f/V``.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
-from os import PathLike
 from typing import Any
 
 import numpy as np
@@ -28,9 +26,8 @@ from specsource.errors import OptionError
 from specsource.preview.base import MISSED, OK, OpticalSystem, TraceOutput
 from specsource.preview.geometry import RenderGeometry
 from specsource.preview.glass import FRAUNHOFER_NM, Glass, get_glass
-from specsource.rays import RayBatch
 
-__all__ = ["IdealLens", "ideal_lens_transfer", "render_ideal"]
+__all__ = ["IdealLens", "ideal_lens_transfer"]
 
 
 def ideal_lens_transfer(
@@ -181,32 +178,3 @@ def _positive(value: Any, option: str) -> float:
         raise OptionError(option, f"expected a positive number, got {value!r}")
     return v
 
-
-def render_ideal(
-    rays: str | PathLike[str] | RayBatch | Iterable[RayBatch],
-    focal_length_mm: float = 50.0,
-    *,
-    glass: str | None = None,
-    focus_wavelength_nm: float | None = None,
-    **options: Any,
-):  # -> RenderResult (kept lazy: the renderer imports this module)
-    """Render rays through an :class:`IdealLens` (see :func:`specsource.preview.renderer`).
-
-    Parameters
-    ----------
-    rays
-        A ray file, a :class:`~specsource.rays.RayBatch` or an iterable of batches.
-    focal_length_mm, glass, focus_wavelength_nm
-        As :class:`IdealLens`.
-    **options
-        Passed to :func:`specsource.preview.renderer.render` (``geometry``,
-        ``object_distance_mm``, ``grid``, ``size_px``, ``spectral``, ``chunk_rays``).
-
-    Returns
-    -------
-    RenderResult
-    """
-    from specsource.preview.renderer import render
-
-    lens = IdealLens(focal_length_mm, glass=glass, focus_wavelength_nm=focus_wavelength_nm)
-    return render(rays, lens, **options)

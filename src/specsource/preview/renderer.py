@@ -40,9 +40,10 @@ from specsource.errors import OptionError, SpecsourceError
 from specsource.preview.base import OK, VIGNETTED, OpticalSystem, TraceOutput, propagate_to_plane
 from specsource.preview.colour import cmfs_at, xyz_to_srgb8
 from specsource.preview.geometry import RenderGeometry
+from specsource.preview.ideal import IdealLens
 from specsource.rays import RayBatch
 
-__all__ = ["ImageGrid", "RenderResult", "RenderStats", "render", "source_grid"]
+__all__ = ["ImageGrid", "RenderResult", "RenderStats", "render", "render_ideal", "source_grid"]
 
 #: At most this many distinct wavelengths are kept as separate bands.
 MAX_DISCRETE_BANDS = 64
@@ -655,7 +656,8 @@ def render(
     try:
         if acc.grid is None:
             spool = tempfile.TemporaryFile(prefix="specsource-render-")
-        chain = ([first] if first is not None else []) + [batches]  # type: ignore[list-item]
+        chain: list[RayBatch | Iterator[RayBatch]] = [first] if first is not None else []
+        chain.append(batches)
         for batch in _chain(chain):
             if len(batch) == 0:
                 continue
@@ -712,7 +714,35 @@ def render(
     )
 
 
-def _chain(parts: list[Any]) -> Iterator[RayBatch]:
+
+def render_ideal(
+    rays: str | PathLike[str] | RayBatch | Iterable[RayBatch],
+    focal_length_mm: float = 50.0,
+    *,
+    glass: str | None = None,
+    focus_wavelength_nm: float | None = None,
+    **options: Any,
+) -> RenderResult:
+    """Render rays through an :class:`~specsource.preview.ideal.IdealLens` (see :func:`render`).
+
+    Parameters
+    ----------
+    rays
+        A ray file, a :class:`~specsource.rays.RayBatch` or an iterable of batches.
+    focal_length_mm, glass, focus_wavelength_nm
+        As :class:`~specsource.preview.ideal.IdealLens`.
+    **options
+        Passed to :func:`render` (``geometry``, ``object_distance_mm``, ``grid``,
+        ``size_px``, ``spectral``, ``chunk_rays``).
+
+    Returns
+    -------
+    RenderResult
+    """
+    lens = IdealLens(focal_length_mm, glass=glass, focus_wavelength_nm=focus_wavelength_nm)
+    return render(rays, lens, **options)
+
+def _chain(parts: list[RayBatch | Iterator[RayBatch]]) -> Iterator[RayBatch]:
     for part in parts:
         if isinstance(part, RayBatch):
             yield part

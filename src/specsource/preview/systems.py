@@ -35,6 +35,7 @@ import math
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
+from os import PathLike, fspath
 from pathlib import Path
 from typing import Any
 
@@ -412,7 +413,7 @@ class PrismSystem(OptilandSystem):
 
 
 def make_system(
-    name: str | Path,
+    name: str | PathLike[str],
     *,
     focal_length_mm: float | None = None,
     glass: str | None = None,
@@ -443,7 +444,7 @@ def make_system(
     MissingDependencyError
         optiland is needed and not installed.
     """
-    key = str(name)
+    key = fspath(name)
     low = key.lower()
     if low not in SYSTEM_NAMES and not low.endswith(".zmx"):
         raise OptionError(
