@@ -71,7 +71,7 @@ def test_icc_16bit_tiff_extremes(tmp_path, rng):
     px = rng.integers(0, 65536, (8, 8, 3)).astype(np.uint16)
     px[0, 0], px[0, 1] = 0, 65535
     path = write_oiio(tmp_path / "a.tif", px, icc=_icc_for("Adobe RGB (1998)"))
-    lin = linearise(path)
+    lin = linearise(read_image(path))
     np.testing.assert_allclose(lin.rgb, _expected(px, "Adobe RGB (1998)"), atol=1e-5)
     assert lin.rgb[0, 0].tolist() == [0, 0, 0]
     # White maps to white up to colour-science's published 4-digit sRGB matrix (IEC 61966-2-1)
@@ -80,7 +80,7 @@ def test_icc_16bit_tiff_extremes(tmp_path, rng):
 
 def test_chrm_and_gama(tmp_path, codes):
     path = write_png(tmp_path / "p3.png", codes, [P3_CHRM, gama(1 / 2.2)])
-    lin = linearise(path, working_space="Display P3")
+    lin = linearise(read_image(path), working_space="Display P3")
     d = lin.detection
     assert d.rule == "chrm" and not d.assumed
     assert d.name == "Display P3 primaries, gamma 2.2"
@@ -90,16 +90,16 @@ def test_chrm_and_gama(tmp_path, codes):
 
 
 def test_chrm_without_gama_uses_srgb_curve(tmp_path, codes):
-    d = linearise(write_png(tmp_path / "c.png", codes, [P3_CHRM])).detection
+    d = linearise(read_image(write_png(tmp_path / "c.png", codes, [P3_CHRM]))).detection
     assert d.rule == "chrm" and d.name == "Display P3"
     assert "no gAMA: sRGB transfer assumed" in d.details
 
 
 def test_gama_alone(tmp_path, codes):
-    lin = linearise(write_png(tmp_path / "g.png", codes, [gama(1 / 1.8)]))
+    lin = linearise(read_image(write_png(tmp_path / "g.png", codes, [gama(1 / 1.8)])))
     assert (lin.detection.rule, lin.detection.name) == ("gama", "Gamma 1.8 Rec.709")
     np.testing.assert_allclose(lin.rgb, (codes / 255.0) ** 1.8, atol=1e-5)
-    lin = linearise(write_png(tmp_path / "g1.png", codes, [gama(1.0)]))
+    lin = linearise(read_image(write_png(tmp_path / "g1.png", codes, [gama(1.0)])))
     assert lin.detection.name == "Linear sRGB"
     np.testing.assert_allclose(lin.rgb, codes / 255.0, atol=1e-6)
 
@@ -107,7 +107,7 @@ def test_gama_alone(tmp_path, codes):
 def test_srgb_chunk_wins_over_the_gama_chrm_beside_it(tmp_path, codes):
     path = write_png(tmp_path / "s.png", codes,
                      [srgb(1), gama(0.45455), chrm(sp.D65, *sp.P_709)])  # fmt: skip
-    lin = linearise(path)
+    lin = linearise(read_image(path))
     d = lin.detection
     assert (d.rule, d.name, d.transfer) == ("srgb", "sRGB", "sRGB")
     assert "ignored, as the PNG specification says" in d.details
@@ -116,13 +116,13 @@ def test_srgb_chunk_wins_over_the_gama_chrm_beside_it(tmp_path, codes):
 
 def test_icc_wins_over_chrm(tmp_path, codes):
     path = write_png(tmp_path / "i.png", codes, [P3_CHRM, iccp(_icc_for("Adobe RGB (1998)"))])
-    assert linearise(path).detection.name == "Adobe RGB (1998)"
+    assert linearise(read_image(path)).detection.name == "Adobe RGB (1998)"
 
 
 def test_cicp_pq_16bit(tmp_path, rng):
     px = rng.integers(0, 65536, (8, 8, 3)).astype(np.uint16)
     path = write_png(tmp_path / "pq.png", px, [cicp(9, 16), iccp(_icc_for("sRGB"))])
-    lin = linearise(path)
+    lin = linearise(read_image(path))
     d = lin.detection
     assert (d.rule, d.name, d.transfer) == ("cicp", "Rec.2100 PQ", "PQ (SMPTE ST 2084)")
     assert lin.white_luminance_cd_m2 == 203.0
@@ -133,13 +133,13 @@ def test_cicp_pq_16bit(tmp_path, rng):
 
 
 def test_cicp_unsupported_code_is_skipped(tmp_path, codes):
-    d = linearise(write_png(tmp_path / "x.png", codes, [cicp(22, 13)])).detection
+    d = linearise(read_image(write_png(tmp_path / "x.png", codes, [cicp(22, 13)]))).detection
     assert d.rule == "assumed"
     assert "CICP (22, 13, 0, 1) (primaries code 22 not supported)" in d.details
 
 
 def test_cicp_hlg(tmp_path, codes):
-    lin = linearise(write_png(tmp_path / "h.png", codes, [cicp(9, 18)]), gamut="keep")
+    lin = linearise(read_image(write_png(tmp_path / "h.png", codes, [cicp(9, 18)])), gamut="keep")
     assert lin.detection.name == "Rec.2100 HLG"
     c = colour()
     nits = c.models.eotf_BT2100_HLG(codes / 255.0)
@@ -152,7 +152,7 @@ def test_exr_chromaticities(tmp_path, rng):
     aces = sp.lookup_space("ACEScg")
     chroma = (*aces.primaries[0], *aces.primaries[1], *aces.primaries[2], *aces.white)
     path = write_oiio(tmp_path / "c.exr", px, fmt="float", chromaticities=chroma)
-    lin = linearise(path, gamut="keep")
+    lin = linearise(read_image(path), gamut="keep")
     assert (lin.detection.rule, lin.detection.name) == ("chromaticities", "ACEScg")
     expected = colour().RGB_to_RGB(px, "ACEScg", "sRGB", "Bradford")
     np.testing.assert_allclose(lin.rgb, expected, rtol=1e-5, atol=1e-5)
@@ -162,7 +162,7 @@ def test_exr_custom_chromaticities(tmp_path, rng):
     px = rng.random((4, 4, 3)).astype(np.float32)
     prims = ((0.66, 0.32), (0.25, 0.68), (0.14, 0.07))
     chroma = (*prims[0], *prims[1], *prims[2], 0.33, 0.34)
-    lin = linearise(write_oiio(tmp_path / "c.exr", px, fmt="float", chromaticities=chroma),
+    lin = linearise(read_image(write_oiio(tmp_path / "c.exr", px, fmt="float", chromaticities=chroma)),
                     gamut="keep")  # fmt: skip
     c = colour()
     src = c.RGB_Colourspace("x", np.array(prims), np.array([0.33, 0.34]),
@@ -176,10 +176,10 @@ def test_exr_interop_id_and_white_luminance(tmp_path, rng):
     px = rng.random((4, 4, 3)).astype(np.float32)
     path = write_oiio(tmp_path / "i.exr", px, fmt="half", colorInteropID="lin_p3d65_scene",
                       whiteLuminance=80.0)  # fmt: skip
-    lin = linearise(path, working_space="Display P3")
+    lin = linearise(read_image(path), working_space="Display P3")
     assert (lin.detection.rule, lin.detection.name) == ("interop", "Linear P3-D65")
     assert lin.white_luminance_cd_m2 == 80.0
-    assert linearise(path, white_luminance=250).white_luminance_cd_m2 == 250.0
+    assert linearise(read_image(path), white_luminance=250).white_luminance_cd_m2 == 250.0
     np.testing.assert_allclose(lin.rgb, px.astype(np.float16), atol=1e-7)
 
 
@@ -197,7 +197,7 @@ def test_format_default_is_assumed(tmp_path, suffix, dtype, fmt, name):
         path = write_png(tmp_path / "a.png", px)
     else:
         path = write_oiio(tmp_path / f"a.{suffix}", px, fmt=fmt)
-    lin = linearise(path)
+    lin = linearise(read_image(path))
     d = lin.detection
     assert (d.rule, d.name, d.assumed) == ("assumed", name, True)
     assert lin.warnings[0].startswith(f"colour space assumed: {name}")
@@ -205,10 +205,10 @@ def test_format_default_is_assumed(tmp_path, suffix, dtype, fmt, name):
 
 def test_option_overrides_everything(tmp_path, codes):
     path = write_png(tmp_path / "o.png", codes, [srgb(0), iccp(_icc_for("Display P3"))])
-    lin = linearise(path, colourspace="adobe rgb")
+    lin = linearise(read_image(path), colourspace="adobe rgb")
     assert (lin.detection.rule, lin.detection.name) == ("option", "Adobe RGB (1998)")
     np.testing.assert_allclose(lin.rgb, _expected(codes, "Adobe RGB (1998)"), atol=1e-5)
-    lin = linearise(path, colourspace="gamma 2.4")
+    lin = linearise(read_image(path), colourspace="gamma 2.4")
     np.testing.assert_allclose(lin.rgb, (codes / 255.0) ** 2.4, atol=1e-6)
 
 
@@ -229,7 +229,7 @@ def test_unknown_colourspace_option_lists_the_names(codes):
 @pytest.mark.parametrize("working", ["sRGB", "Rec.2020", "ACEScg", "Display P3"])
 def test_working_spaces(tmp_path, codes, working):
     path = write_png(tmp_path / "w.png", codes, [iccp(_icc_for("Adobe RGB (1998)"))])
-    lin = linearise(path, working_space=working)
+    lin = linearise(read_image(path), working_space=working)
     assert lin.working_space == working
     np.testing.assert_allclose(lin.rgb, _expected(codes, "Adobe RGB (1998)", working), atol=1e-5)
 
@@ -238,7 +238,7 @@ def test_delta_e_round_trip(tmp_path, codes):
     """Adobe RGB → ACEScg → back: CIEDE2000 against the source colour below 1e-3."""
     c = colour()
     path = write_png(tmp_path / "r.png", codes, [iccp(_icc_for("Adobe RGB (1998)"))])
-    lin = linearise(path, working_space="ACEScg")
+    lin = linearise(read_image(path), working_space="ACEScg")
     xyz_src = c.RGB_to_XYZ(codes / 255.0, "Adobe RGB (1998)", apply_cctf_decoding=True)
     xyz_ours = c.RGB_to_XYZ(lin.rgb.astype(np.float64), "ACEScg", illuminant=sp.D65,
                             chromatic_adaptation_transform="Bradford")  # fmt: skip

@@ -10,6 +10,7 @@ from specsource.colourspace import icc
 from specsource.colourspace import spaces as sp
 from specsource.colourspace.linearisation import linearise
 from specsource.errors import ImageError, OptionError
+from specsource.imaging.decode import read_image
 from specsource.imaging.image import Image
 
 
@@ -143,7 +144,7 @@ def test_pq_is_absolute_whatever_the_white():
 
 def test_straight_alpha_png(tmp_path):
     px = np.array([[[255, 128, 0, 255], [255, 128, 0, 128], [200, 200, 200, 0]]], np.uint8)
-    lin = linearise(write_png(tmp_path / "a.png", px))
+    lin = linearise(read_image(write_png(tmp_path / "a.png", px)))
     assert lin.alpha_mode == "straight" and lin.transparent_pixels == 1
     c = colour()
     base = c.models.eotf_sRGB(px[..., :3] / 255.0)
@@ -155,7 +156,7 @@ def test_straight_alpha_png(tmp_path):
 
 def test_premultiplied_exr_is_kept_and_transparent_pixels_dark(tmp_path):
     px = np.array([[[0.5, 0.25, 0.1, 0.5], [0.2, 0.2, 0.2, 0.0]]], np.float32)
-    lin = linearise(write_oiio(tmp_path / "p.exr", px, fmt="float"))
+    lin = linearise(read_image(write_oiio(tmp_path / "p.exr", px, fmt="float")))
     assert lin.alpha_mode == "premultiplied"
     np.testing.assert_allclose(lin.rgb[0, 0], [0.5, 0.25, 0.1], atol=1e-7)
     assert lin.rgb[0, 1].tolist() == [0, 0, 0] and lin.transparent_pixels == 1
@@ -163,7 +164,7 @@ def test_premultiplied_exr_is_kept_and_transparent_pixels_dark(tmp_path):
 
 def test_premultiplied_srgb_tiff_is_unpremultiplied_before_decoding(tmp_path):
     px = np.array([[[100, 50, 20, 128]]], np.uint8)
-    lin = linearise(write_oiio(tmp_path / "p.tif", px))  # OIIO writes associated alpha
+    lin = linearise(read_image(write_oiio(tmp_path / "p.tif", px)))  # OIIO writes associated alpha
     assert lin.alpha_mode == "premultiplied"
     a = 128 / 255
     expected = colour().models.eotf_sRGB(px[0, 0, :3] / 255.0 / a) * a
@@ -172,18 +173,20 @@ def test_premultiplied_srgb_tiff_is_unpremultiplied_before_decoding(tmp_path):
 
 def test_greyscale_16bit_and_grey_alpha(tmp_path):
     px = np.array([[[0], [32768], [65535]]], np.uint16)
-    lin = linearise(write_png(tmp_path / "g.png", px))
+    lin = linearise(read_image(write_png(tmp_path / "g.png", px)))
     expected = colour().models.eotf_sRGB(px[0, :, 0] / 65535.0)
     np.testing.assert_allclose(lin.rgb[0], np.repeat(expected[:, None], 3, axis=1), atol=1e-6)
     ga = np.array([[[255, 255], [255, 0]]], np.uint8)
-    lin = linearise(write_png(tmp_path / "ga.png", ga))
+    lin = linearise(read_image(write_png(tmp_path / "ga.png", ga)))
     assert lin.transparent_pixels == 1 and lin.rgb[0, 0].tolist() == [1, 1, 1]
 
 
 def test_palette_png_with_transparency(tmp_path):
     palette = np.array([[255, 0, 0], [0, 0, 255], [10, 20, 30]], np.uint8)
     idx = np.array([[[0], [1], [2]]], np.uint8)
-    lin = linearise(write_png(tmp_path / "pal.png", idx, palette=palette, trns=b"\xff\xff\x00"))
+    lin = linearise(
+        read_image(write_png(tmp_path / "pal.png", idx, palette=palette, trns=b"\xff\xff\x00"))
+    )
     c = colour()
     np.testing.assert_allclose(lin.rgb[0, 0], c.models.eotf_sRGB(np.array([1.0, 0, 0])), atol=1e-6)
     np.testing.assert_allclose(lin.rgb[0, 1], [0, 0, 1], atol=1e-6)
@@ -196,7 +199,7 @@ def test_cmyk_jpeg_through_littlecms(tmp_path, rng):
     cmyk = rng.integers(0, 256, (16, 16, 4)).astype(np.uint8)
     path = tmp_path / "cmyk.jpg"
     PILImage.fromarray(cmyk, "CMYK").save(path, icc_profile=cmyk_profile(), quality=100)
-    lin = linearise(path)
+    lin = linearise(read_image(path))
     assert (lin.detection.rule, lin.detection.method, lin.detection.name) == (
         "icc", "lcms", "test CMYK")  # fmt: skip
     with PILImage.open(path) as im:
@@ -208,19 +211,41 @@ def test_cmyk_jpeg_through_littlecms(tmp_path, rng):
     assert de.max() < 1.0
 
 
+def test_cmyk_samples_come_with_the_decoded_image(tmp_path, rng):
+    from dataclasses import replace
+
+    from PIL import Image as PILImage
+
+    cmyk = rng.integers(0, 256, (8, 8, 4)).astype(np.uint8)
+    path = tmp_path / "cmyk.jpg"
+    PILImage.fromarray(cmyk, "CMYK").save(path, icc_profile=cmyk_profile(), quality=100)
+    im = read_image(path)
+    with PILImage.open(path) as pil:
+        np.testing.assert_array_equal(im.cmyk, np.asarray(pil))
+    # The colour stage uses what the decoder kept; it does not read the file again.
+    path.unlink()
+    assert linearise(im).detection.method == "lcms"
+    with pytest.raises(ImageError) as info:
+        linearise(replace(im, cmyk=None))
+    assert str(info.value) == f"{path}: no CMYK samples: decode the file with read_image"
+    failed = replace(im, cmyk=None, metadata={**im.metadata, "specsource:cmyk_error": "why"})
+    with pytest.raises(ImageError, match=r": why$"):
+        linearise(failed)
+
+
 def test_cmyk_jpeg_without_profile_is_refused(tmp_path):
     from PIL import Image as PILImage
 
     path = tmp_path / "cmyk.jpg"
     PILImage.fromarray(np.full((4, 4, 4), 100, np.uint8), "CMYK").save(path)
     with pytest.raises(ImageError) as info:
-        linearise(path)
+        linearise(read_image(path))
     assert str(info.value) == (
         f"{path}: CMYK JPEG without a usable embedded CMYK ICC profile: its colours are "
         "undefined; convert it to RGB with the profile it was made for, or pass --colourspace "
         "to accept OpenImageIO's naive CMYK-to-RGB conversion"
     )
-    assert linearise(path, colourspace="sRGB").detection.rule == "option"
+    assert linearise(read_image(path), colourspace="sRGB").detection.rule == "option"
 
 
 def test_extra_channels_are_reported():
@@ -236,7 +261,7 @@ def test_icc_with_different_curves_per_channel(tmp_path, rng):
     curves = (tf.gamma(1.8), tf.gamma(2.2), tf.SRGB)
     profile = icc.build_profile(sp.P_709, sp.D65, curves, description="mixed")
     px = rng.integers(0, 256, (4, 4, 3)).astype(np.uint8)
-    lin = linearise(write_png(tmp_path / "m.png", px, [iccp(profile)]))
+    lin = linearise(read_image(write_png(tmp_path / "m.png", px, [iccp(profile)])))
     assert lin.detection.transfer == "R gamma 1.8; G gamma 2.2; B sRGB"
     v = px / 255.0
     expected = np.stack([v[..., 0] ** 1.8, v[..., 1] ** 2.2,

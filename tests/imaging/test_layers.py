@@ -53,6 +53,12 @@ def test_layer_picked_by_channel_names(layered, layer, rgb, alpha):
     lin = linearise(read_image(layered), layer=layer)
     assert lin.layer == layer
     np.testing.assert_allclose(lin.rgb[0, 0], rgb, atol=1e-6)  # premultiplied: kept
+    # Chosen at decode: the same colours; the layer's name is accepted again, no other.
+    for chosen in (linearise(im), linearise(im, layer=layer)):
+        assert chosen.layer == layer
+        np.testing.assert_array_equal(chosen.rgb, lin.rgb)
+    with pytest.raises(OptionError, match=r"^--layer: no layer '' in .* as decoded"):
+        linearise(im, layer="")
 
 
 def test_unknown_layer_lists_the_layers(layered):
@@ -102,6 +108,28 @@ def test_multipart_parts_by_name(tmp_path):
     ]
     OpenEXR.File(parts).write(str(path))
     assert read_image(path).frames == 2
-    assert read_image(path, layer="albedo").pixels[0, 0].tolist() == [2, 2, 2]
-    assert linearise(read_image(path), layer="albedo").rgb[0, 0].tolist() == [2, 2, 2]
-    assert linearise(path, layer="beauty").rgb[0, 0].tolist() == [1, 1, 1]
+    albedo = read_image(path, layer="albedo")
+    assert albedo.pixels[0, 0].tolist() == [2, 2, 2]
+    # The part is chosen when decoding; linearise accepts the part's name again.
+    assert linearise(albedo).rgb[0, 0].tolist() == [2, 2, 2]
+    assert linearise(albedo, layer="albedo").rgb[0, 0].tolist() == [2, 2, 2]
+    assert linearise(read_image(path), layer="beauty").rgb[0, 0].tolist() == [1, 1, 1]
+
+
+def test_linearise_never_reads_files(tmp_path):
+    import OpenEXR
+
+    path = tmp_path / "multi.exr"
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    parts = [
+        OpenEXR.Part(header, {"RGB": np.full((H, W, 3), 1.0, np.float32)}, "beauty"),
+        OpenEXR.Part(dict(header), {"RGB": np.full((H, W, 3), 2.0, np.float32)}, "albedo"),
+    ]
+    OpenEXR.File(parts).write(str(path))
+    # Another part is not in the decoded image: the decode stage chooses parts.
+    with pytest.raises(
+        OptionError, match=r"^--layer: no layer 'albedo' in .*; expected one of ''$"
+    ):
+        linearise(read_image(path), layer="albedo")
+    with pytest.raises(TypeError, match="expected a decoded Image, got PosixPath"):
+        linearise(path)

@@ -95,7 +95,7 @@ def image_info(
     img = read_image(path, frame=frame, time_s=time_s)
     layers = list_layers(img)
     lin = linearise(
-        img,
+        img if layer is None else read_image(path, frame=frame, time_s=time_s, layer=layer),
         colourspace=colourspace,
         working_space=working_space,
         nan=nan,

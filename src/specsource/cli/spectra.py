@@ -340,7 +340,7 @@ gamut, white_luminance, exposure, layer
             )
 
     # -- the image, as convert's spectral mode sees it ------------------------------------
-    img = read_image(image, frame=frame, time_s=time_s)
+    img = read_image(image, frame=frame, time_s=time_s, layer=sp.layer)
     lin = linearise(
         img,
         colourspace=sp.colourspace,

@@ -1,8 +1,11 @@
 """Decoded image → linear working-space RGB with every policy explicit: :func:`linearise`.
 
-Steps, in order (``DESIGN.md`` §6):
+The input is a decoded :class:`~specsource.imaging.image.Image`: files are read, and
+OpenEXR parts chosen, by the decode stage (:func:`~specsource.imaging.decode.read_image`);
+nothing here reads a file.  Steps, in order (``DESIGN.md`` §6):
 
-1. pick the layer (OpenEXR) and the colour and alpha channels;
+1. pick the layer (OpenEXR channel layers held by the image) and the colour and alpha
+   channels;
 2. detect the colour space (:func:`~specsource.colourspace.detect.detect_colourspace`);
 3. NaN/Inf in float files: ``nan="error"`` (default) refuses the image, saying how
    many pixels and where the first is; ``nan="zero"`` sets them to 0 — counted either way;
@@ -26,19 +29,20 @@ Steps, in order (``DESIGN.md`` §6):
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.colourspace import spaces as sp
 from specsource.colourspace.detect import Detection, detect_colourspace
 from specsource.errors import ImageError, OptionError
+from specsource.imaging.image import Image
+from specsource.imaging.layers import select_layer, stored_channel_names
 
 if TYPE_CHECKING:
     from specsource.colourspace.spaces import ColourSpace
-    from specsource.imaging.image import Image
 
 __all__ = [
     "DEFAULT_HDR_WHITE_CD_M2",
@@ -174,7 +178,7 @@ def _check_options(
 
 
 def linearise(
-    image: Image | str | os.PathLike[str],
+    image: Image,
     *,
     colourspace: str | ColourSpace | None = None,
     working_space: str = "sRGB",
@@ -189,8 +193,8 @@ def linearise(
     Parameters
     ----------
     image
-        A decoded :class:`~specsource.imaging.image.Image`, or a path (read with
-        :func:`~specsource.imaging.decode.read_image`).
+        A decoded :class:`~specsource.imaging.image.Image`
+        (:func:`~specsource.imaging.decode.read_image`).
     colourspace
         Override the detection (``--colourspace``): a name from
         :func:`~specsource.colourspace.spaces.space_names`, ``"gamma G"``,
@@ -209,7 +213,10 @@ def linearise(
     exposure_ev
         Exposure adjustment in EV (``--exposure``): RGB x ``2**exposure_ev``.
     layer
-        Layer or part of a multi-layer / multi-part OpenEXR (``--layer``).
+        Channel layer of a layered OpenEXR (``--layer``), chosen among those the
+        image holds (:func:`~specsource.imaging.layers.select_layer`); the layer or
+        part it was decoded with (``read_image(..., layer=...)``) is accepted too.
+        Another part of a multi-part file must be chosen when decoding.
 
     Returns
     -------
@@ -221,23 +228,20 @@ def linearise(
         A bad option value (the message names the option and lists valid values).
     ImageError
         NaN/Inf under ``nan="error"``, out-of-gamut pixels under
-        ``gamut="error"``, a CMYK image without a profile, or an unreadable file.
+        ``gamut="error"``, a CMYK image without a profile or without its CMYK
+        samples (:attr:`~specsource.imaging.image.Image.cmyk`).
+    TypeError
+        ``image`` is not a decoded :class:`~specsource.imaging.image.Image`.
     """
-    from specsource.imaging.image import Image as ImageType
-    from specsource.imaging.layers import select_layer
-
+    if not isinstance(image, Image):
+        raise TypeError(
+            f"linearise: expected a decoded Image, got {type(image).__name__}; "
+            "decode files with specsource.imaging.read_image first"
+        )
     wl_option, ev = _check_options(nan, gamut, white_luminance, exposure_ev)
     working = sp.working_space(working_space)
-    if not isinstance(image, ImageType):
-        from specsource.imaging.decode import read_image
-
-        image = read_image(image, layer=layer)
-        layer = None
-    before = _stored_names(image)
-    if layer is not None:
-        image = _select_layer(image, layer)
-    else:
-        image = select_layer(image, None)
+    before = stored_channel_names(image)
+    image = select_layer(image, layer)
     notes: list[str] = []
     if image.metadata.get("specsource:layer") is not None or len(before) > image.channels:
         kept = image.metadata.get("specsource:kept_channels")
@@ -370,23 +374,6 @@ def linearise(
         frame=image.frame,
         warnings=notes,
     )
-
-
-def _stored_names(image: Image) -> tuple[str, ...]:
-    from specsource.imaging.layers import stored_channel_names
-
-    return stored_channel_names(image)
-
-
-def _select_layer(image: Image, layer: str) -> Image:
-    """``select_layer``, or a re-read of the file when ``layer`` names another EXR part."""
-    from specsource.imaging.layers import list_layers, select_layer
-
-    if str(layer) in list_layers(image) or image.frames <= 1 or not os.path.isfile(image.path):
-        return select_layer(image, layer)
-    from specsource.imaging.decode import read_image
-
-    return read_image(image.path, layer=layer)
 
 
 def _channels(image: Image) -> tuple[np.ndarray, np.ndarray | None, list[str]]:
@@ -547,20 +534,15 @@ def _xy_to_xyz(xy: tuple[float, float]) -> tuple[float, float, float]:
     return (x / y, 1.0, (1.0 - x - y) / y)
 
 
-def _cmyk_pixels(image: Image) -> np.ndarray:
-    """The raw CMYK samples of a CMYK JPEG (OpenImageIO hands over a naive RGB), 0–1."""
-    from PIL import Image as PILImage
-
-    try:
-        with PILImage.open(image.path) as im:
-            if im.mode != "CMYK":
-                raise ImageError(image.path, f"expected CMYK data, Pillow reads mode {im.mode}")
-            cmyk = np.asarray(im, dtype=np.uint8)
-    except (OSError, PILImage.DecompressionBombError) as exc:
-        raise ImageError(image.path, f"cannot re-read the CMYK data: {exc}") from None
-    if cmyk.shape[:2] != (image.height, image.width):
-        raise ImageError(image.path, "CMYK data does not match the decoded image size")
-    return cmyk.astype(np.float32) / 255.0
+def _cmyk_pixels(image: Image) -> npt.NDArray[np.float32]:
+    """The stored CMYK samples the decoder kept (:attr:`Image.cmyk`), 0–1."""
+    if image.cmyk is None:
+        reason = image.metadata.get("specsource:cmyk_error")
+        raise ImageError(
+            image.path,
+            str(reason) if reason else "no CMYK samples: decode the file with read_image",
+        )
+    return image.cmyk.astype(np.float32) / np.float32(255.0)
 
 
 def _white_luminance(image: Image, detection: Detection, option: float | None) -> float:

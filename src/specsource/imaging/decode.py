@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.errors import ImageError, OptionError, SpecsourceWarning
 from specsource.imaging._checks import (
@@ -192,7 +193,11 @@ def read_image(
         :func:`~specsource.imaging.video.read_video_frame`.  PNG colour chunks
         are in ``metadata`` as ``png:cICP``, ``png:sRGB``, ``png:cHRM``,
         ``png:gAMA``; stored channel names, where they differ from
-        ``channel_names``, as ``specsource:stored_channel_names``.
+        ``channel_names``, as ``specsource:stored_channel_names``.  A CMYK
+        JPEG's stored samples are in ``cmyk`` (``pixels`` hold OpenImageIO's
+        naive RGB).  With ``layer``, the image holds that layer only (see
+        :func:`~specsource.imaging.layers.select_layer`): this is where a layer
+        or part is chosen, and what colour management gets.
 
     Raises
     ------
@@ -257,6 +262,7 @@ def read_image(
     _warn_frames(p, frames, frames_error)
     if fmt == "png":
         _add_png_colour(p, metadata)
+    cmyk = _cmyk_samples(p, pixels.shape[:2], metadata) if fmt == "jpeg" else None
 
     return Image(
         path=p,
@@ -268,6 +274,7 @@ def read_image(
         frames=frames,
         frame=frame,
         metadata=metadata,
+        cmyk=cmyk,
     )
 
 
@@ -448,6 +455,36 @@ def _add_png_colour(p: str, metadata: dict[str, Any]) -> None:
         metadata["png:cLLI_max_cd_m2"] = chunks.max_luminance_cd_m2
     if chunks.problems:
         metadata["png:problems"] = chunks.problems
+
+
+def _cmyk_samples(
+    p: str, size: tuple[int, ...], metadata: dict[str, Any]
+) -> npt.NDArray[np.uint8] | None:
+    """The stored samples of a CMYK (or YCCK) JPEG, read with Pillow; None for other JPEGs.
+
+    OpenImageIO hands a CMYK JPEG over as a naive RGB conversion; colour management needs
+    the CMYK values themselves.  A failure is not an error here (rgb3 mode never needs
+    them): its message is kept as ``specsource:cmyk_error`` for the colour stage.
+    """
+    if str(metadata.get("jpeg:ColorSpace", "")).upper() not in ("CMYK", "YCCK"):
+        return None
+    from PIL import Image as PILImage
+
+    try:
+        with PILImage.open(p) as im:
+            if im.mode != "CMYK":
+                metadata["specsource:cmyk_error"] = (
+                    f"expected CMYK data, Pillow reads mode {im.mode}"
+                )
+                return None
+            cmyk = np.asarray(im, dtype=np.uint8)
+    except (OSError, PILImage.DecompressionBombError) as exc:
+        metadata["specsource:cmyk_error"] = f"cannot re-read the CMYK data: {exc}"
+        return None
+    if cmyk.shape != (*size, 4):
+        metadata["specsource:cmyk_error"] = "CMYK data does not match the decoded image size"
+        return None
+    return np.ascontiguousarray(cmyk)
 
 
 # --------------------------------------------------------------------------- checks

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.errors import SpecsourceWarning
 
@@ -40,6 +41,11 @@ class Image:
     metadata
         File attributes as OpenImageIO reports them (``ICCProfile`` bytes,
         ``oiio:ColorSpace``, ``oiio:Gamma``, ``CICP``, ``chromaticities``...).
+    cmyk : (H, W, 4) ndarray of uint8, optional
+        The stored samples of a CMYK (or YCCK) JPEG, which ``pixels`` hold only as
+        OpenImageIO's naive RGB conversion; colour management converts these with
+        the file's CMYK ICC profile.  ``None`` for every other image, and where
+        they could not be read (``metadata["specsource:cmyk_error"]`` says why).
     """
 
     path: str
@@ -51,6 +57,7 @@ class Image:
     frames: int = 1
     frame: int = 0
     metadata: dict[str, Any] = field(default_factory=dict)
+    cmyk: npt.NDArray[np.uint8] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.pixels.ndim != 3:
@@ -59,6 +66,10 @@ class Image:
             raise ValueError(
                 f"Image.channel_names: {len(self.channel_names)} names for "
                 f"{self.pixels.shape[2]} channels"
+            )
+        if self.cmyk is not None and self.cmyk.shape != (*self.pixels.shape[:2], 4):
+            raise ValueError(
+                f"Image.cmyk: expected shape {(*self.pixels.shape[:2], 4)}, got {self.cmyk.shape}"
             )
 
     @property

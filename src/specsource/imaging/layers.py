@@ -66,6 +66,17 @@ def _pick(members: dict[str, int]) -> tuple[list[int], bool, int | None] | None:
     return None
 
 
+def _chosen(image: Image) -> str | None:
+    """The layer (or part) ``image`` was reduced to, or None when none was chosen."""
+    chosen = image.metadata.get("specsource:layer")
+    return str(chosen) if chosen is not None else None
+
+
+def _part_name(image: Image) -> str:
+    """The name of the sub-image (OpenEXR part) ``image`` was decoded from, ``""`` if none."""
+    return str(image.metadata.get("oiio:subimagename") or "")
+
+
 def list_layers(image: Image) -> list[str]:
     """Layers that hold a colour (R, G, B) or grey (Y) image, ``""`` for the unnamed one."""
     return [name for name, members in _groups(image).items() if _pick(members) is not None]
@@ -89,16 +100,33 @@ def select_layer(image: Image, layer: str | None = None) -> Image:
     Image
         Channels ``("R", "G", "B")`` or ``("Y",)``, plus ``"A"`` when the layer
         has alpha; ``metadata["specsource:layer"]`` names the layer.  ``image``
-        itself when nothing needs to change.
+        itself when nothing needs to change: the image holds just that layer's
+        channels already, was reduced to ``layer`` before (``layer`` is ``None``
+        or the one chosen), or is the OpenEXR part named ``layer``.
 
     Raises
     ------
     OptionError
         ``layer`` is not in the image, or the image has several layers and none
         is unnamed (``--layer`` must choose); the message lists the layers.
+        An image reduced to one layer holds no other, and another part of a
+        multi-part file is not in the image: choose those when decoding
+        (:func:`~specsource.imaging.decode.read_image` ``layer=``).
     """
+    chosen_before = _chosen(image)
+    if chosen_before is not None:
+        if layer is None or str(layer) == chosen_before:
+            return image
+        raise OptionError(
+            "--layer",
+            f"no layer {str(layer)!r} in {image.path} as decoded (reduced to layer "
+            f"{chosen_before!r}); decode it again with that layer",
+        )
     groups = _groups(image)
     available = list_layers(image)
+    part = _part_name(image)
+    if layer is not None and part and str(layer) == part and part not in available:
+        layer = None  # the part itself: its default layer
     if layer is None:
         if "" in available:
             chosen = ""
