@@ -147,10 +147,6 @@ def _join(details: str, notes: list[str]) -> str:
     return f"{details}; skipped: {'; '.join(notes)}"
 
 
-def _is_cmyk(image: Image) -> bool:
-    return str(image.metadata.get("jpeg:ColorSpace", "")).upper() in ("CMYK", "YCCK")
-
-
 def _colour_count(image: Image) -> int:
     alpha = image.alpha_index
     return sum(1 for i in range(image.channels) if i != alpha)
@@ -184,7 +180,7 @@ def detect_colourspace(image: Image, *, override: str | ColourSpace | None = Non
         return _option(image, override)
     md = image.metadata
     grey = _colour_count(image) == 1
-    cmyk = _is_cmyk(image)
+    cmyk = image.is_cmyk
 
     # 2. video stream tags / CICP
     if "video:color_primaries" in md:

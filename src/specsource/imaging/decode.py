@@ -52,7 +52,7 @@ from specsource.imaging._checks import (
     check_time,
     is_video,
 )
-from specsource.imaging.image import Image
+from specsource.imaging.image import Image, stores_cmyk
 from specsource.imaging.layers import select_layer
 from specsource.imaging.png import read_png_colour
 from specsource.imaging.video import probe_video, read_video_frame
@@ -466,7 +466,7 @@ def _cmyk_samples(
     the CMYK values themselves.  A failure is not an error here (rgb3 mode never needs
     them): its message is kept as ``specsource:cmyk_error`` for the colour stage.
     """
-    if str(metadata.get("jpeg:ColorSpace", "")).upper() not in ("CMYK", "YCCK"):
+    if not stores_cmyk(metadata):
         return None
     from PIL import Image as PILImage
 

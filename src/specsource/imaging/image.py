@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -11,7 +12,7 @@ import numpy.typing as npt
 
 from specsource.errors import SpecsourceWarning
 
-__all__ = ["Image"]
+__all__ = ["Image", "stores_cmyk"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,6 +96,11 @@ class Image:
                 return i
         return None
 
+    @property
+    def is_cmyk(self) -> bool:
+        """Whether the file stores CMYK (or YCCK) samples: a CMYK JPEG (see :attr:`cmyk`)."""
+        return stores_cmyk(self.metadata)
+
     def colour_channels(self) -> np.ndarray:
         """The three colour channels ``(H, W, 3)`` at stored depth (grey is replicated)."""
         alpha = self.alpha_index
@@ -134,6 +140,11 @@ class Image:
             return ((rgb.astype(np.uint32) * 2 + 257) // 514).astype(np.uint8)
         v = np.nan_to_num(rgb.astype(np.float64), nan=0.0, posinf=1.0, neginf=0.0)
         return np.rint(np.clip(v, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+def stores_cmyk(metadata: Mapping[str, Any]) -> bool:
+    """Whether file attributes (:attr:`Image.metadata`) say the samples are CMYK or YCCK."""
+    return str(metadata.get("jpeg:ColorSpace", "")).upper() in ("CMYK", "YCCK")
 
 
 def _normalised(values: np.ndarray, is_float: bool) -> np.ndarray:
