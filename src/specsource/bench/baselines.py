@@ -19,12 +19,22 @@ import resource
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
-__all__ = ["MANUAL_STATED", "colour_api", "import_floor", "manual_example"]
+__all__ = ["MANUAL_STATED", "ManualStated", "colour_api", "import_floor", "manual_example"]
+
+
+class ManualStated(TypedDict):
+    """What the manual states for its 150-rays-per-pixel example."""
+
+    rays: int
+    time: str
+    seconds_at_least: float
+    text_file_mb: float
+
 
 #: What the manual states for its 150-rays-per-pixel example.
-MANUAL_STATED = {
+MANUAL_STATED: ManualStated = {
     "rays": 2_700_000,
     "time": "several minutes",
     "seconds_at_least": 120.0,  # "several minutes": taken as two minutes at the very least
@@ -56,7 +66,7 @@ def colour_api(n_colours: int, api_colours: int) -> dict[str, Any]:
     from specsource.bench.upsample_speed import benchmark_upsampling
 
     result = benchmark_upsampling(n_colours, repeats=1, colour_api_colours=api_colours)
-    ours = {}
+    ours: dict[str, float] = {}
     for r in result["rows"]:
         if r["dtype"] == "float64" and "GN" not in r["path"]:
             ours[r["method"]] = max(ours.get(r["method"], 0.0), r["colours_per_s"])

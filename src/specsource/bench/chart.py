@@ -222,12 +222,12 @@ def pareto_chart(
     # legend: modes, samplers, ray counts
     ly = head + ph + 22
     lx = 20
-    modes = [m for m in MODE_COLOURS if any(r["mode_label"] == m for r in rows)]
-    for m in modes:
+    modes = [label for label in MODE_COLOURS if any(r["mode_label"] == label for r in rows)]
+    for label in modes:
         centre = (lx * _SS, ly * _SS)
-        _segment(canvas, centre, centre, np.array(MODE_COLOURS[m]), 12 * _SS)
-        texts.append((lx + 10, ly + 5, m, 13))
-        lx += 30 + 8 * len(m)
+        _segment(canvas, centre, centre, np.array(MODE_COLOURS[label]), 12 * _SS)
+        texts.append((lx + 10, ly + 5, label, 13))
+        lx += 30 + 8 * len(label)
     lx += 20
     for sampler, filled in (("stratified", True), ("random", False)):
         centre = (lx * _SS, ly * _SS)

@@ -10,6 +10,7 @@ each, megapixels per second of OpenImageIO's (or PyAV's) bare decode and of
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -110,11 +111,14 @@ def benchmark_decoding(folder: str | Path, repeat: int = 3) -> list[dict[str, An
                 f.to_ndarray(format="rgb24")
                 break
 
+    def ours(path: Path) -> None:
+        linearise(read_image(path))
+
     rows = []
     for path, bare, mpx in ((png, bare_oiio, w * h / 1e6), (exr, bare_oiio, w * h / 1e6),
                             (mov, bare_av, 1920 * 1080 / 1e6)):  # fmt: skip
-        t_bare = best_time(lambda p=path, b=bare: b(p), repeat)
-        t_ours = best_time(lambda p=path: linearise(read_image(p)), repeat)
+        t_bare = best_time(partial(bare, path), repeat)
+        t_ours = best_time(partial(ours, path), repeat)
         rows.append({
             "file": path.name,
             "megapixels": round(mpx, 3),

@@ -229,8 +229,7 @@ def make_grid(
                     out.append(
                         Setting(mode="spectral", rays_per_pixel=r, method=m, bands=bands, sampler=s)
                     )
-    seen: set[Setting] = set()
-    unique = [s for s in out if not (s in seen or seen.add(s))]
+    unique = list(dict.fromkeys(out))  # first of each, in order
     if not unique:
         raise OptionError(
             "--modes", "the grid is empty (spectral modes need at least one method and sampler)"

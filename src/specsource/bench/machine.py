@@ -36,6 +36,7 @@ def describe_machine() -> dict[str, Any]:
 
     from specsource._version import __version__
 
+    cores: int | None
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux

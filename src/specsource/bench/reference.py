@@ -27,9 +27,13 @@ reference white has ``Y = 1``:
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from specsource.geometry import Scene, Target
 
 __all__ = [
     "decode_srgb",
@@ -46,7 +50,7 @@ _LIMIT_STEP_NM = 0.5
 _CHUNK = 4096
 
 
-def decode_srgb(code: Any) -> np.ndarray:
+def decode_srgb(code: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """8-bit sRGB code values → linear sRGB (IEC 61966-2-1)."""
     c = np.asarray(code, np.float64) / 255.0
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
@@ -59,7 +63,7 @@ def white_xyz() -> np.ndarray:
     return np.asarray(colorimetry("sRGB").white_XYZ, np.float64)
 
 
-def true_colour(code: Any) -> np.ndarray:
+def true_colour(code: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """The colour each pixel of an 8-bit sRGB image means, ``(..., 3)`` XYZ (white ``Y = 1``)."""
     from specsource.spectra._colorimetry import colorimetry
 
@@ -67,7 +71,9 @@ def true_colour(code: Any) -> np.ndarray:
     return decode_srgb(code) @ m.T
 
 
-def rgb3_colour(code: Any, options: Any) -> tuple[np.ndarray, np.ndarray, float]:
+def rgb3_colour(
+    code: npt.ArrayLike, options: Any
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], float]:
     """The colour of the manual's three lines, and their white (``Y = 1``).
 
     Parameters
@@ -97,7 +103,9 @@ def rgb3_colour(code: Any, options: Any) -> tuple[np.ndarray, np.ndarray, float]
     return radiance @ cmf / white[1], white / white[1], float(white[1])
 
 
-def mean_projected_solid_angle(scene: Any, target: Any, nx: int, ny: int) -> np.ndarray:
+def mean_projected_solid_angle(
+    scene: Scene, target: Target, nx: int, ny: int
+) -> npt.NDArray[np.float64]:
     """``F_p``: the target's projected solid angle averaged over each pixel, ``(ny, nx)`` sr.
 
     Gauss–Legendre (2 × 2 points) in the pixel of
@@ -120,9 +128,9 @@ def mean_projected_solid_angle(scene: Any, target: Any, nx: int, ny: int) -> np.
 
 
 def render_colour(
-    render_xyz: np.ndarray,
+    render_xyz: npt.ArrayLike,
     image_pixel_area_m2: float,
-    projected_solid_angle_sr: np.ndarray,
+    projected_solid_angle_sr: npt.ArrayLike,
     *,
     scene_pixel_area_m2: float | None = None,
     radiance_scale: float | None = None,
@@ -132,11 +140,11 @@ def render_colour(
 
     Parameters
     ----------
-    render_xyz : (H, W, 3) ndarray
+    render_xyz : (H, W, 3) array_like
         Tristimulus irradiance of the ideal-lens render on the source grid (W·m⁻²).
     image_pixel_area_m2
         Area of an image pixel, m².
-    projected_solid_angle_sr : (H, W) ndarray
+    projected_solid_angle_sr : (H, W) array_like
         ``F_p`` (:func:`mean_projected_solid_angle`).
     scene_pixel_area_m2, radiance_scale
         Spectral sources: ``A_p`` (m²) and the model's radiance scale.

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = [
     "COLORCHECKER",
@@ -67,7 +68,7 @@ SLIT_GEOMETRY_OPTIONS: dict[str, Any] = {**GEOMETRY_OPTIONS, "scene_width": 300.
 _GRID = (6, 5)  # patches across, down
 
 
-def colorchecker_reflectances(wavelengths_nm: Any) -> np.ndarray:
+def colorchecker_reflectances(wavelengths_nm: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """The measured reflectances of the 24 patches (card order), ``(24, n)``.
 
     Parameters

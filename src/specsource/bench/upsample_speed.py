@@ -63,7 +63,7 @@ def benchmark_upsampling(
     jakob2019_table("sRGB", "reflectance")  # build or load outside the timings
     jakob2019_table("sRGB", "emission")
 
-    cases = [
+    cases: list[tuple[str, str, dict[str, Any], str]] = [
         ("jakob2019", "emission", {}, "2-D slice, plain"),
         ("jakob2019", "reflectance", {}, "3-D table + slice, plain"),
         ("jakob2019", "emission", {"refine": 1}, "2-D slice + 1 GN step (3 nm)"),
@@ -72,7 +72,7 @@ def benchmark_upsampling(
         ("otsu2018", "reflectance", {"near_black_Y": 0.0}, "tree + 3×3"),
         ("smits1999", "emission", {}, "decomposition"),
     ]
-    rows = []
+    rows: list[dict[str, Any]] = []
     for method, mode, opts, what in cases:
         for dtype in (np.float32, np.float64):
             n = len(rgb) if not opts.get("refine") else max(1, len(rgb) // 8)
@@ -97,7 +97,7 @@ def benchmark_upsampling(
             )
     result: dict[str, Any] = {"n_colours": int(n_colours), "wavelengths": len(wl), "rows": rows}
 
-    api = []
+    api: list[dict[str, Any]] = []
     if colour_api_colours:
         from specsource.spectra._colorimetry import import_colour, quiet_colour
 

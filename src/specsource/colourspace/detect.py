@@ -443,16 +443,17 @@ def _icc(data: bytes, *, grey: bool, cmyk: bool, notes: list[str]) -> Detection 
     except (ValueError, KeyError) as exc:
         notes.append(f"{label} ({exc})")
         return None
+    lut_white: tuple[float, float] | None
     try:
-        white = profile.white_xy()
+        lut_white = profile.white_xy()
     except (ValueError, ZeroDivisionError):
-        white = None
+        lut_white = None
     return Detection(
         name=desc,
         rule="icc",
         transfer="ICC LUT (LittleCMS)",
         primaries=None,
-        white=white,
+        white=lut_white,
         assumed=False,
         details=_join(f"{label}, lookup-table profile converted by LittleCMS", notes),
         method="lcms",

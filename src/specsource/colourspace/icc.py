@@ -178,10 +178,13 @@ class ICCProfile:
             w = self.pcs_illuminant
         return np.asarray(w, dtype=np.float64) / float(w[1])
 
-    def primaries_xy(self) -> tuple[tuple[float, float], ...]:
+    def primaries_xy(
+        self,
+    ) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
         """CIE xy of the un-adapted red, green and blue colorants."""
         m = self.native_matrix()
-        return tuple((float(c[0] / c.sum()), float(c[1] / c.sum())) for c in m.T)
+        r, g, b = ((float(c[0] / c.sum()), float(c[1] / c.sum())) for c in m.T)
+        return r, g, b
 
     def white_xy(self) -> tuple[float, float]:
         """CIE xy of the profile's own white."""

@@ -270,11 +270,11 @@ def linearise(
         nan_pixels = int(np.count_nonzero(bad))
         if nan_pixels:
             if nan == "error":
-                r, c = (int(v[0]) for v in np.nonzero(bad))
+                row, col = (int(v[0]) for v in np.nonzero(bad))
                 raise ImageError(
                     image.path,
                     f"{nan_pixels} {'pixels hold' if nan_pixels != 1 else 'pixel holds'} NaN or Inf "
-                    f"(first at row {r}, column {c}); pass --nan zero to set them to 0",
+                    f"(first at row {row}, column {col}); pass --nan zero to set them to 0",
                 )
             colour = np.where(np.isfinite(colour), colour, 0).astype(np.float32)
             if alpha is not None:
