@@ -38,7 +38,7 @@ import numpy.typing as npt
 from specsource.colourspace import spaces as sp
 from specsource.colourspace.detect import Detection, detect_colourspace
 from specsource.errors import ImageError, OptionError
-from specsource.imaging.image import Image
+from specsource.imaging.image import Image, coverage
 from specsource.imaging.layers import select_layer, stored_channel_names
 
 if TYPE_CHECKING:
@@ -285,7 +285,7 @@ def linearise(
     alpha01 = None
     alpha_mode = None
     if alpha is not None:
-        alpha01 = _alpha01(alpha)
+        alpha01 = coverage(alpha)
         alpha_mode = "straight" if image.metadata.get("oiio:UnassociatedAlpha") else "premultiplied"
 
     # 5. decode and convert
@@ -387,12 +387,6 @@ def _channels(image: Image) -> tuple[np.ndarray, np.ndarray | None, list[str]]:
     colour = image.pixels[..., take]
     alpha = image.pixels[..., a] if a is not None else None
     return colour, alpha, extra
-
-
-def _alpha01(alpha: np.ndarray) -> np.ndarray:
-    if alpha.dtype.kind == "f":
-        return np.clip(alpha.astype(np.float32), 0.0, 1.0)
-    return alpha.astype(np.float32) / np.float32(np.iinfo(alpha.dtype).max)
 
 
 def _linear_decode(detection: Detection) -> bool:

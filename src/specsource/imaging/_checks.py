@@ -21,6 +21,7 @@ __all__ = [
     "VIDEO_SUFFIXES",
     "check_budget",
     "check_file",
+    "check_integer",
     "check_size",
     "check_time",
     "is_video",
@@ -86,6 +87,20 @@ def check_file(path: str | os.PathLike[str]) -> tuple[str, bytes]:
     return p, head
 
 
+def check_integer(p: str, name: str, value: int) -> int:
+    """``value`` as an int (``operator.index``): a frame index or a budget called ``name``.
+
+    Raises
+    ------
+    ImageError
+        ``value`` is not an integer.
+    """
+    try:
+        return operator.index(value)
+    except TypeError:
+        raise ImageError(p, f"{name} must be an integer, got {value!r}") from None
+
+
 def check_budget(p: str, name: str, value: int) -> int:
     """``value`` as an int of at least 1 (``name`` is ``"max_pixels"`` or ``"max_bytes"``).
 
@@ -94,10 +109,7 @@ def check_budget(p: str, name: str, value: int) -> int:
     ImageError
         ``value`` is not an integer, or is below 1.
     """
-    try:
-        v = operator.index(value)
-    except TypeError:
-        raise ImageError(p, f"{name} must be an integer, got {value!r}") from None
+    v = check_integer(p, name, value)
     if v < 1:
         raise ImageError(p, f"{name} must be at least 1, got {v}")
     return v

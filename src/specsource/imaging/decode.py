@@ -30,7 +30,6 @@ that names the file.
 from __future__ import annotations
 
 import math
-import operator
 import os
 import re
 import struct
@@ -48,6 +47,7 @@ from specsource.imaging._checks import (
     VIDEO_SUFFIXES,
     check_budget,
     check_file,
+    check_integer,
     check_size,
     check_time,
     is_video,
@@ -58,7 +58,7 @@ from specsource.imaging.png import read_png_colour
 from specsource.imaging.video import probe_video, read_video_frame
 
 if TYPE_CHECKING:
-    from collections.abc import Iterator
+    from collections.abc import Callable, Iterator
 
 __all__ = [
     "DEFAULT_MAX_BYTES",
@@ -504,10 +504,7 @@ def _check_gif_screen(p: str, head: bytes, *, max_pixels: int, max_bytes: int) -
 
 
 def _check_frame(p: str, frame: int) -> int:
-    try:
-        f = operator.index(frame)
-    except TypeError:
-        raise ImageError(p, f"frame must be an integer, got {frame!r}") from None
+    f = check_integer(p, "frame", frame)
     if f < 0:
         raise ImageError(p, f"frame {f} requested; expected a frame index of 0 or more")
     return f
@@ -619,26 +616,26 @@ class _opened:
         _global_error()
 
 
+def _error_message(geterror: Callable[[], str]) -> str:
+    """What ``geterror()`` says (it clears the message); never raises."""
+    try:
+        return geterror()
+    except UnicodeDecodeError as exc:
+        return f"(undecodable error message: {exc.reason})"
+    except Exception:  # pragma: no cover - defensive
+        return ""
+
+
 def _global_error() -> str:
     """OpenImageIO's global error message, cleared; never raises."""
     import OpenImageIO as oiio
 
-    try:
-        return oiio.geterror()
-    except UnicodeDecodeError as exc:
-        return f"(undecodable error message: {exc.reason})"
-    except Exception:  # pragma: no cover - defensive
-        return ""
+    return _error_message(lambda: oiio.geterror())
 
 
 def _input_error(inp: Any) -> str:
     """An ImageInput's error message, cleared; never raises."""
-    try:
-        return inp.geterror()
-    except UnicodeDecodeError as exc:
-        return f"(undecodable error message: {exc.reason})"
-    except Exception:  # pragma: no cover - defensive
-        return ""
+    return _error_message(lambda: inp.geterror())
 
 
 def _text(value: str) -> str:

@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from specsource.errors import SpecsourceWarning
 
-__all__ = ["Image", "stores_cmyk"]
+__all__ = ["Image", "coverage", "stores_cmyk"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,7 +118,7 @@ class Image:
         a = self.alpha_index
         if a is None:
             return None
-        return _normalised(self.pixels[..., a], self.is_float)
+        return coverage(self.pixels[..., a])
 
     def code_values_8bit(self) -> np.ndarray:
         """Colour channels as 8-bit code values ``(H, W, 3)`` uint8, as the manual uses them.
@@ -147,7 +147,12 @@ def stores_cmyk(metadata: Mapping[str, Any]) -> bool:
     return str(metadata.get("jpeg:ColorSpace", "")).upper() in ("CMYK", "YCCK")
 
 
-def _normalised(values: np.ndarray, is_float: bool) -> np.ndarray:
-    if is_float:
+def coverage(values: npt.NDArray[Any]) -> npt.NDArray[np.float32]:
+    """Alpha samples as coverage in [0, 1], float32.
+
+    Float samples are clipped to [0, 1]; integer code values are divided by their
+    type's maximum (255, 65535).
+    """
+    if values.dtype.kind == "f":
         return np.clip(values.astype(np.float32), 0.0, 1.0)
-    return values.astype(np.float32) / float(np.iinfo(values.dtype).max)
+    return values.astype(np.float32) / np.float32(np.iinfo(values.dtype).max)

@@ -177,4 +177,3 @@ def _positive(value: Any, option: str) -> float:
     if not (math.isfinite(v) and v > 0):
         raise OptionError(option, f"expected a positive number, got {value!r}")
     return v
-

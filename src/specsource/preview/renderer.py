@@ -714,7 +714,6 @@ def render(
     )
 
 
-
 def render_ideal(
     rays: str | PathLike[str] | RayBatch | Iterable[RayBatch],
     focal_length_mm: float = 50.0,
@@ -741,6 +740,7 @@ def render_ideal(
     """
     lens = IdealLens(focal_length_mm, glass=glass, focus_wavelength_nm=focus_wavelength_nm)
     return render(rays, lens, **options)
+
 
 def _chain(parts: list[RayBatch | Iterator[RayBatch]]) -> Iterator[RayBatch]:
     for part in parts:

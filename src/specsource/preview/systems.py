@@ -104,18 +104,39 @@ def _quiet_jit() -> Iterator[None]:
 # --------------------------------------------------------------------------- optics
 
 
+def _refractive_index(glass: tuple[str, str], wavelength_nm: float) -> float:
+    """optiland's index of ``glass`` (name, catalogue) at one wavelength."""
+    from optiland.materials import Material
+
+    return float(np.ravel(Material(*glass).n(wavelength_nm * 1e-3))[0])
+
+
+def _new_optic(name: str) -> Any:
+    """An ``optiland.optic.Optic`` holding only its object surface, at infinity."""
+    from optiland import optic
+
+    lens = optic.Optic(name=name)
+    lens.surfaces.add(index=0, radius=math.inf, thickness=math.inf)
+    return lens
+
+
+def _finish_optic(lens: Any, pupil_diameter_mm: float, wavelength_nm: float) -> None:
+    """Entrance pupil diameter, one on-axis field and the primary wavelength of ``lens``."""
+    lens.set_aperture(aperture_type="EPD", value=pupil_diameter_mm)
+    lens.fields.set_type(field_type="angle")
+    lens.fields.add(y=0)
+    lens.wavelengths.add(value=wavelength_nm * 1e-3, is_primary=True)
+
+
 def singlet_optic(focal_length_mm: float = 100.0) -> Any:
     """The N-BK7 plano-convex singlet as an ``optiland.optic.Optic`` (see the module table)."""
     _require_optiland("singlet")
-    from optiland import optic
-    from optiland.materials import Material
     from optiland.physical_apertures import RadialAperture
 
     f = float(focal_length_mm)
-    n_d = float(np.ravel(Material("N-BK7", "schott").n(FRAUNHOFER_NM["d"] * 1e-3))[0])
+    n_d = _refractive_index(("N-BK7", "schott"), FRAUNHOFER_NM["d"])
     r1, t, r_stop = f * (n_d - 1.0), f / 20.0, f / 10.0
-    lens = optic.Optic(name="N-BK7 singlet")
-    lens.surfaces.add(index=0, radius=math.inf, thickness=math.inf)
+    lens = _new_optic("N-BK7 singlet")
     lens.surfaces.add(
         index=1,
         radius=r1,
@@ -128,10 +149,7 @@ def singlet_optic(focal_length_mm: float = 100.0) -> Any:
         index=2, radius=math.inf, thickness=f - t / n_d, aperture=RadialAperture(r_max=1.5 * r_stop)
     )
     lens.surfaces.add(index=3)
-    lens.set_aperture(aperture_type="EPD", value=2 * r_stop)
-    lens.fields.set_type(field_type="angle")
-    lens.fields.add(y=0)
-    lens.wavelengths.add(value=FRAUNHOFER_NM["d"] * 1e-3, is_primary=True)
+    _finish_optic(lens, 2 * r_stop, FRAUNHOFER_NM["d"])
     return lens
 
 
@@ -311,12 +329,10 @@ class PrismSystem(OptilandSystem):
         self._camera_center = np.zeros(3)
 
     def _build(self, beam_radius_mm: float) -> None:
-        from optiland import optic
-        from optiland.materials import Material
         from optiland.physical_apertures import RectangularAperture
 
         a = math.radians(self.apex_angle_deg)
-        n = float(np.ravel(Material(*self.glass_name).n(self.focus_wavelength_nm * 1e-3))[0])
+        n = _refractive_index(self.glass_name, self.focus_wavelength_nm)
         s = n * math.sin(a / 2)
         if s >= 1:
             raise OptionError(
@@ -329,8 +345,7 @@ class PrismSystem(OptilandSystem):
         z_apex = 5.0 + math.tan(theta1) * (h_apex + below)
         face = 4.0 * (h_apex + below) / math.cos(theta1)
         half_width = 6.0 * r + 10.0
-        p = optic.Optic(name="F2 prism")
-        p.surfaces.add(index=0, radius=math.inf, thickness=math.inf)
+        p = _new_optic("F2 prism")
         p.surfaces.add(
             index=1,
             y=h_apex,
@@ -349,10 +364,7 @@ class PrismSystem(OptilandSystem):
         )
         z_img = z_apex + 0.25 * (h_apex + below) + 10.0
         p.surfaces.add(index=3, z=z_img)
-        p.set_aperture(aperture_type="EPD", value=2 * r)
-        p.fields.set_type(field_type="angle")
-        p.fields.add(y=0)
-        p.wavelengths.add(value=self.focus_wavelength_nm * 1e-3, is_primary=True)
+        _finish_optic(p, 2 * r, self.focus_wavelength_nm)
         self.optic = p
         # camera axis: the deviated axial ray at the focus wavelength
         pos, dirs, _, status = self._trace_optic(
