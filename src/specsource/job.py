@@ -272,6 +272,8 @@ class Job:
         """The pixels that become the source and the scene they cover (crop, downsample)."""
         import numpy as np
 
+        from specsource.imaging.region import crop_region, downsample
+
         img, cfg = self.image, self.config
         lin = self.linear
         t0 = time.perf_counter()
@@ -280,19 +282,16 @@ class Job:
         if lin is None:
             code, alpha = img.code_values_8bit(), img.alpha()
             if crop is not None:
-                x, y, w, h = crop
-                scene = crop_scene(scene, img.width, img.height, crop)
-                code = code[y : y + h, x : x + w]
-                alpha = None if alpha is None else alpha[y : y + h, x : x + w]
+                code, alpha, scene = crop_region(code, alpha, scene, crop)
             region = Region(scene=scene, pixels=code, alpha=alpha)
         else:
             rgb, mask = np.asarray(lin.rgb), np.asarray(lin.mask)
             if crop is not None:
-                x, y, w, h = crop
-                scene = crop_scene(scene, img.width, img.height, crop)
-                rgb, mask = rgb[y : y + h, x : x + w], mask[y : y + h, x : x + w]
+                rgb, mask_or_none, scene = crop_region(rgb, mask, scene, crop)
+                assert mask_or_none is not None
+                mask = mask_or_none
             if cfg.image.downsample > 1:
-                rgb, mask, scene = _downsample(rgb, mask, scene, cfg.image.downsample)
+                rgb, mask, scene = downsample(rgb, mask, scene, cfg.image.downsample)
             region = Region(scene=scene, pixels=rgb, mask=mask)
         cfg.target.check_one_side_of(region.scene)
         self.timings["region"] = time.perf_counter() - t0
@@ -688,40 +687,3 @@ def _wavelength_record(per_wavelength: dict[float, int], summary: Any) -> dict[s
         return {"distinct_nm": wl}
     return {"min_nm": min(wl) if wl else None, "max_nm": max(wl) if wl else None}
 
-
-def crop_scene(scene: Any, nx: int, ny: int, crop: tuple[int, int, int, int]) -> Any:
-    """The part of ``scene`` that pixels ``x..x+w, y..y+h`` of an ``nx × ny`` image cover."""
-    import numpy as np
-
-    from specsource.geometry import Scene
-
-    x, y, w, h = crop
-    if x + w > nx or y + h > ny:
-        raise OptionError("--crop", f"{x},{y},{w},{h} reaches outside the {nx} x {ny} image")
-    centre = scene.pixel_points_mm(
-        nx, ny, np.array([y]), np.array([x]), np.array([w / 2]), np.array([h / 2])
-    )[0]
-    return Scene(
-        width_mm=scene.width_mm * w / nx,
-        height_mm=scene.height_mm * h / ny,
-        origin_mm=tuple(centre.tolist()),
-        normal=scene.normal,
-        up=scene.up,
-    )
-
-
-def _downsample(rgb: Any, mask: Any, scene: Any, f: int) -> tuple[Any, Any, Any]:
-    """Average ``f × f`` blocks in linear light; incomplete edge blocks are dropped (and
-    the scene shrinks with them, so pixels keep their place)."""
-    import numpy as np
-
-    hh, ww = rgb.shape[0] // f, rgb.shape[1] // f
-    if hh == 0 or ww == 0:
-        raise OptionError(
-            "--downsample", f"{f} is larger than the {rgb.shape[1]} x {rgb.shape[0]} image"
-        )
-    scene = crop_scene(scene, rgb.shape[1], rgb.shape[0], (0, 0, ww * f, hh * f))
-    lit = mask[: hh * f, : ww * f]
-    block = np.where(lit[..., None], rgb[: hh * f, : ww * f], 0.0)
-    out = block.reshape(hh, f, ww, f, 3).mean(axis=(1, 3))
-    return out, lit.reshape(hh, f, ww, f).any(axis=(1, 3)) & (out.max(axis=2) > 0), scene

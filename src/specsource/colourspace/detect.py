@@ -147,10 +147,6 @@ def _join(details: str, notes: list[str]) -> str:
     return f"{details}; skipped: {'; '.join(notes)}"
 
 
-def _is_cmyk(image: Image) -> bool:
-    return str(image.metadata.get("jpeg:ColorSpace", "")).upper() in ("CMYK", "YCCK")
-
-
 def _colour_count(image: Image) -> int:
     alpha = image.alpha_index
     return sum(1 for i in range(image.channels) if i != alpha)
@@ -184,7 +180,7 @@ def detect_colourspace(image: Image, *, override: str | ColourSpace | None = Non
         return _option(image, override)
     md = image.metadata
     grey = _colour_count(image) == 1
-    cmyk = _is_cmyk(image)
+    cmyk = image.is_cmyk
 
     # 2. video stream tags / CICP
     if "video:color_primaries" in md:
@@ -447,16 +443,17 @@ def _icc(data: bytes, *, grey: bool, cmyk: bool, notes: list[str]) -> Detection 
     except (ValueError, KeyError) as exc:
         notes.append(f"{label} ({exc})")
         return None
+    lut_white: tuple[float, float] | None
     try:
-        white = profile.white_xy()
+        lut_white = profile.white_xy()
     except (ValueError, ZeroDivisionError):
-        white = None
+        lut_white = None
     return Detection(
         name=desc,
         rule="icc",
         transfer="ICC LUT (LittleCMS)",
         primaries=None,
-        white=white,
+        white=lut_white,
         assumed=False,
         details=_join(f"{label}, lookup-table profile converted by LittleCMS", notes),
         method="lcms",

@@ -29,10 +29,9 @@ that names the file.
 
 from __future__ import annotations
 
-import operator
+import math
 import os
 import re
-import stat
 import struct
 import threading
 import warnings
@@ -40,13 +39,26 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.errors import ImageError, OptionError, SpecsourceWarning
-from specsource.imaging.image import Image
+from specsource.imaging._checks import (
+    EXPECTED_FORMATS,
+    VIDEO_SUFFIXES,
+    check_budget,
+    check_file,
+    check_integer,
+    check_size,
+    check_time,
+    is_video,
+)
+from specsource.imaging.image import Image, stores_cmyk
 from specsource.imaging.layers import select_layer
+from specsource.imaging.png import read_png_colour
+from specsource.imaging.video import probe_video, read_video_frame
 
 if TYPE_CHECKING:
-    from collections.abc import Iterator
+    from collections.abc import Callable, Iterator
 
 __all__ = [
     "DEFAULT_MAX_BYTES",
@@ -62,16 +74,7 @@ DEFAULT_MAX_PIXELS: int = 1 << 28
 #: Largest decoded pixel array :func:`read_image` allows by default, in bytes (4 GiB).
 DEFAULT_MAX_BYTES: int = 1 << 32
 
-#: The formats named in messages (OpenImageIO reads a few more).
-_EXPECTED = "PNG, JPEG, BMP, GIF, TIFF, HDR, EXR"
-
-_NOT_READABLE = f"not a readable image ({_EXPECTED})"
-
-#: Suffixes of video containers (decoded with PyAV, see :mod:`specsource.imaging.video`).
-_VIDEO_SUFFIXES = frozenset(
-    {".mov", ".mp4", ".m4v", ".avi", ".mkv", ".webm", ".mpg", ".mpeg", ".mxf", ".wmv", ".flv",
-     ".ts", ".mts", ".m2ts", ".y4m"}
-)  # fmt: skip
+_NOT_READABLE = f"not a readable image ({EXPECTED_FORMATS})"
 
 #: OpenImageIO readers that do not read a picture from the file.
 _REFUSED_FORMATS = {
@@ -190,7 +193,11 @@ def read_image(
         :func:`~specsource.imaging.video.read_video_frame`.  PNG colour chunks
         are in ``metadata`` as ``png:cICP``, ``png:sRGB``, ``png:cHRM``,
         ``png:gAMA``; stored channel names, where they differ from
-        ``channel_names``, as ``specsource:stored_channel_names``.
+        ``channel_names``, as ``specsource:stored_channel_names``.  A CMYK
+        JPEG's stored samples are in ``cmyk`` (``pixels`` hold OpenImageIO's
+        naive RGB).  With ``layer``, the image holds that layer only (see
+        :func:`~specsource.imaging.layers.select_layer`): this is where a layer
+        or part is chosen, and what colour management gets.
 
     Raises
     ------
@@ -202,13 +209,11 @@ def read_image(
     OptionError
         Both ``frame`` and ``time_s`` given, or ``layer`` not in the file.
     """
-    p, head = _check_file(path)
+    p, head = check_file(path)
     frame = _check_frame(p, frame)
     if time_s is not None and frame != 0:
         raise OptionError("--time", "give --frame or --time, not both")
-    if _is_video(p):
-        from specsource.imaging.video import read_video_frame
-
+    if is_video(p):
         if layer is not None:
             raise OptionError("--layer", f"{p} is a video; layers apply to OpenEXR files")
         return read_video_frame(
@@ -228,8 +233,8 @@ def read_image(
         return select_layer(
             read_image(p, frame=frame, max_pixels=max_pixels, max_bytes=max_bytes), str(layer)
         )
-    max_pixels = _check_budget(p, "max_pixels", max_pixels)
-    max_bytes = _check_budget(p, "max_bytes", max_bytes)
+    max_pixels = check_budget(p, "max_pixels", max_pixels)
+    max_bytes = check_budget(p, "max_bytes", max_bytes)
     _check_gif_screen(p, head, max_pixels=max_pixels, max_bytes=max_bytes)
 
     with _opened(p, max_pixels=max_pixels, max_bytes=max_bytes) as inp:
@@ -251,16 +256,13 @@ def read_image(
             raise ImageError(p, f"corrupt or truncated image data ({fmt}): {_clean(early, p)}")
         pixels = _read_pixels(p, inp, spec, frame, fmt)
         # Everything from this frame's spec before seeking on to count the frames.
-        stored = _stored_type(spec)
-        metadata = _metadata(spec)
-        metadata["specsource:stored_type"] = str(stored)
-        names = _channel_names(spec)
-        _add_stored_names(metadata, spec, names)
+        stored, metadata, names = _header(spec)
         with _LIMITS_LOCK, _oiio_limits(max_bytes):
             frames, frames_error = _count_frames(inp, start=frame + 1, spec=spec)
     _warn_frames(p, frames, frames_error)
     if fmt == "png":
         _add_png_colour(p, metadata)
+    cmyk = _cmyk_samples(p, pixels.shape[:2], metadata) if fmt == "jpeg" else None
 
     return Image(
         path=p,
@@ -272,6 +274,7 @@ def read_image(
         frames=frames,
         frame=frame,
         metadata=metadata,
+        cmyk=cmyk,
     )
 
 
@@ -307,20 +310,16 @@ def probe_image(
         The file is missing, a directory, unreadable, empty, not an image or a
         video, or its header is corrupt.
     """
-    p, head = _check_file(path)
-    max_pixels = _check_budget(p, "max_pixels", max_pixels)
-    max_bytes = _check_budget(p, "max_bytes", max_bytes)
-    if _is_video(p):
+    p, head = check_file(path)
+    max_pixels = check_budget(p, "max_pixels", max_pixels)
+    max_bytes = check_budget(p, "max_bytes", max_bytes)
+    if is_video(p):
         return _probe_video(p, max_pixels=max_pixels, max_bytes=max_bytes)
     _check_gif_screen(p, head, max_pixels=max_pixels, max_bytes=max_bytes)
     with _opened(p, max_pixels=max_pixels, max_bytes=max_bytes) as inp:
         spec = inp.spec()
         fmt = inp.format_name()
-        stored = _stored_type(spec)
-        metadata = _metadata(spec)
-        metadata["specsource:stored_type"] = str(stored)
-        names = _channel_names(spec)
-        _add_stored_names(metadata, spec, names)
+        stored, metadata, names = _header(spec)
         width, height, channels = int(spec.width), int(spec.height), int(spec.nchannels)
         is_float = _read_type(spec)[1] != "uint"
         with _LIMITS_LOCK, _oiio_limits(max_bytes):
@@ -345,13 +344,7 @@ def probe_image(
 # --------------------------------------------------------------------------- video, time, parts
 
 
-def _is_video(p: str) -> bool:
-    return os.path.splitext(p)[1].lower() in _VIDEO_SUFFIXES
-
-
 def _probe_video(p: str, *, max_pixels: int, max_bytes: int) -> ImageInfo:
-    from specsource.imaging.video import probe_video
-
     v = probe_video(p, max_pixels=max_pixels, max_bytes=max_bytes)
     channels = 4 if v.has_alpha else 3
     names = ("R", "G", "B", "A")[:channels]
@@ -390,14 +383,7 @@ def _frame_durations(p: str, *, max_pixels: int, max_bytes: int) -> list[float]:
 
 
 def _frame_at_time(p: str, time_s: float, *, max_pixels: int, max_bytes: int) -> int:
-    import math
-
-    try:
-        t = float(time_s)
-    except (TypeError, ValueError):
-        raise OptionError("--time", f"expected seconds (a number), got {time_s!r}") from None
-    if not math.isfinite(t) or t < 0:
-        raise OptionError("--time", f"expected a time of 0 s or more, got {time_s!r}")
+    t = check_time(time_s)
     durations = _frame_durations(p, max_pixels=max_pixels, max_bytes=max_bytes)
     if any(math.isnan(d) for d in durations):
         raise ImageError(
@@ -430,21 +416,24 @@ def _find_part(p: str, name: str, *, max_pixels: int, max_bytes: int) -> int | N
     return None
 
 
-def _add_stored_names(metadata: dict[str, Any], spec: Any, names: tuple[str, ...]) -> None:
-    stored = []
-    for i in range(int(spec.nchannels)):
-        try:
-            stored.append(_text(str(spec.channel_name(i))) or f"C{i}")
-        except UnicodeDecodeError:
-            stored.append(f"C{i}")
-    if tuple(stored) != names:
-        metadata["specsource:stored_channel_names"] = tuple(stored)
+def _header(spec: Any) -> tuple[Any, dict[str, Any], tuple[str, ...]]:
+    """(widest stored sample type, metadata, channel names) of the current sub-image.
+
+    The metadata holds ``specsource:stored_type`` and, where the names read from the
+    file differ from ``channel_names``, ``specsource:stored_channel_names``.
+    """
+    stored = _stored_type(spec)
+    metadata = _metadata(spec)
+    metadata["specsource:stored_type"] = str(stored)
+    file_names = _stored_names(spec)
+    names = _channel_names(spec, file_names)
+    if file_names != names:
+        metadata["specsource:stored_channel_names"] = file_names
+    return stored, metadata, names
 
 
 def _add_png_colour(p: str, metadata: dict[str, Any]) -> None:
     """PNG colour chunks OpenImageIO does not report (cHRM, sRGB), read from the file."""
-    from specsource.colourspace.png import read_png_colour
-
     try:
         chunks = read_png_colour(p)
     except OSError:
@@ -468,35 +457,37 @@ def _add_png_colour(p: str, metadata: dict[str, Any]) -> None:
         metadata["png:problems"] = chunks.problems
 
 
+def _cmyk_samples(
+    p: str, size: tuple[int, ...], metadata: dict[str, Any]
+) -> npt.NDArray[np.uint8] | None:
+    """The stored samples of a CMYK (or YCCK) JPEG, read with Pillow; None for other JPEGs.
+
+    OpenImageIO hands a CMYK JPEG over as a naive RGB conversion; colour management needs
+    the CMYK values themselves.  A failure is not an error here (rgb3 mode never needs
+    them): its message is kept as ``specsource:cmyk_error`` for the colour stage.
+    """
+    if not stores_cmyk(metadata):
+        return None
+    from PIL import Image as PILImage
+
+    try:
+        with PILImage.open(p) as im:
+            if im.mode != "CMYK":
+                metadata["specsource:cmyk_error"] = (
+                    f"expected CMYK data, Pillow reads mode {im.mode}"
+                )
+                return None
+            cmyk = np.asarray(im, dtype=np.uint8)
+    except (OSError, PILImage.DecompressionBombError) as exc:
+        metadata["specsource:cmyk_error"] = f"cannot re-read the CMYK data: {exc}"
+        return None
+    if cmyk.shape != (*size, 4):
+        metadata["specsource:cmyk_error"] = "CMYK data does not match the decoded image size"
+        return None
+    return np.ascontiguousarray(cmyk)
+
+
 # --------------------------------------------------------------------------- checks
-
-
-def _check_file(path: str | os.PathLike[str]) -> tuple[str, bytes]:
-    """The path as a string and the file's first bytes, after checking it is a readable file."""
-    try:
-        p = os.fspath(path)
-    except TypeError:
-        raise ImageError(path, "expected a file path (str or os.PathLike)") from None
-    if not isinstance(p, str):
-        p = os.fsdecode(p)
-    try:
-        st = os.stat(p)
-    except FileNotFoundError:
-        raise ImageError(p, "no such file; expected an image file") from None
-    except OSError as exc:
-        raise ImageError(p, f"cannot access the file: {exc.strerror or exc}") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise ImageError(p, "is a directory; expected an image file")
-    if not stat.S_ISREG(st.st_mode):
-        raise ImageError(p, "is not a regular file; expected an image file")
-    try:
-        with open(p, "rb") as fh:
-            head = fh.read(16)
-    except OSError as exc:
-        raise ImageError(p, f"cannot read the file: {exc.strerror or exc}") from None
-    if st.st_size == 0:
-        raise ImageError(p, f"empty file (0 bytes); expected an image ({_EXPECTED})")
-    return p, head
 
 
 def _check_gif_screen(p: str, head: bytes, *, max_pixels: int, max_bytes: int) -> None:
@@ -509,27 +500,14 @@ def _check_gif_screen(p: str, head: bytes, *, max_pixels: int, max_bytes: int) -
     if head[:6] not in (b"GIF87a", b"GIF89a") or len(head) < 10:
         return
     w, h = struct.unpack("<HH", head[6:10])
-    _check_size(p, w, h, 4, 1, max_pixels=max_pixels, max_bytes=max_bytes)
+    check_size(p, w, h, 4, 1, max_pixels=max_pixels, max_bytes=max_bytes)
 
 
 def _check_frame(p: str, frame: int) -> int:
-    try:
-        f = operator.index(frame)
-    except TypeError:
-        raise ImageError(p, f"frame must be an integer, got {frame!r}") from None
+    f = check_integer(p, "frame", frame)
     if f < 0:
         raise ImageError(p, f"frame {f} requested; expected a frame index of 0 or more")
     return f
-
-
-def _check_budget(p: str, name: str, value: int) -> int:
-    try:
-        v = operator.index(value)
-    except TypeError:
-        raise ImageError(p, f"{name} must be an integer, got {value!r}") from None
-    if v < 1:
-        raise ImageError(p, f"{name} must be at least 1, got {v}")
-    return v
 
 
 def _check_spec(p: str, spec: Any, *, max_pixels: int, max_bytes: int) -> None:
@@ -543,26 +521,7 @@ def _check_spec(p: str, spec: Any, *, max_pixels: int, max_bytes: int) -> None:
         raise ImageError(
             p, f"header claims a {w}x{h} image with {c} channels; expected at least 1x1x1"
         )
-    _check_size(p, w, h, c, _read_type(spec)[2], max_pixels=max_pixels, max_bytes=max_bytes)
-
-
-def _check_size(
-    p: str, w: int, h: int, c: int, itemsize: int, *, max_pixels: int, max_bytes: int
-) -> None:
-    n = w * h
-    if n > max_pixels:
-        raise ImageError(
-            p,
-            f"image is {w}x{h} = {n} pixels, over the pixel budget of {max_pixels} pixels "
-            "(max_pixels); refused before decoding",
-        )
-    nbytes = n * c * itemsize
-    if nbytes > max_bytes:
-        raise ImageError(
-            p,
-            f"image is {w}x{h} with {c} channels = {nbytes} bytes decoded, over the memory "
-            f"budget of {max_bytes} bytes (max_bytes); refused before decoding",
-        )
+    check_size(p, w, h, c, _read_type(spec)[2], max_pixels=max_pixels, max_bytes=max_bytes)
 
 
 # --------------------------------------------------------------------------- OpenImageIO
@@ -642,8 +601,8 @@ class _opened:
             detail = text.split(" Possible corrupt input?")[0].split(" If this is a valid")[0]
             return f"image is over the pixel budget ({budget}); refused before decoding: {detail}"
         suffix = os.path.splitext(p)[1].lower()
-        if suffix in _VIDEO_SUFFIXES:
-            return f"video input is not supported yet; expected a still image ({_EXPECTED})"
+        if suffix in VIDEO_SUFFIXES:
+            return f"video input is not supported yet; expected a still image ({EXPECTED_FORMATS})"
         return f"{_NOT_READABLE}: {text or 'no decoder recognises its contents'}"
 
     def __exit__(self, *exc: object) -> None:
@@ -657,26 +616,26 @@ class _opened:
         _global_error()
 
 
+def _error_message(geterror: Callable[[], str]) -> str:
+    """What ``geterror()`` says (it clears the message); never raises."""
+    try:
+        return geterror()
+    except UnicodeDecodeError as exc:
+        return f"(undecodable error message: {exc.reason})"
+    except Exception:  # pragma: no cover - defensive
+        return ""
+
+
 def _global_error() -> str:
     """OpenImageIO's global error message, cleared; never raises."""
     import OpenImageIO as oiio
 
-    try:
-        return oiio.geterror()
-    except UnicodeDecodeError as exc:
-        return f"(undecodable error message: {exc.reason})"
-    except Exception:  # pragma: no cover - defensive
-        return ""
+    return _error_message(lambda: oiio.geterror())
 
 
 def _input_error(inp: Any) -> str:
     """An ImageInput's error message, cleared; never raises."""
-    try:
-        return inp.geterror()
-    except UnicodeDecodeError as exc:
-        return f"(undecodable error message: {exc.reason})"
-    except Exception:  # pragma: no cover - defensive
-        return ""
+    return _error_message(lambda: inp.geterror())
 
 
 def _text(value: str) -> str:
@@ -814,15 +773,22 @@ def _read_pixels(p: str, inp: Any, spec: Any, frame: int, fmt: str) -> np.ndarra
 # --------------------------------------------------------------------------- naming, metadata
 
 
-def _channel_names(spec: Any) -> tuple[str, ...]:
-    n = int(spec.nchannels)
-    alpha = int(spec.alpha_channel)
+def _stored_names(spec: Any) -> tuple[str, ...]:
+    """The channel names as the file stores them (``C<i>`` where unnamed or undecodable)."""
     names: list[str] = []
-    for i in range(n):
+    for i in range(int(spec.nchannels)):
         try:
             names.append(_text(str(spec.channel_name(i))) or f"C{i}")
         except UnicodeDecodeError:
             names.append(f"C{i}")
+    return tuple(names)
+
+
+def _channel_names(spec: Any, stored: tuple[str, ...]) -> tuple[str, ...]:
+    """The stored names with alpha renamed ``"A"`` and a lone colour channel ``"Y"``."""
+    n = int(spec.nchannels)
+    alpha = int(spec.alpha_channel)
+    names = list(stored)
     if 0 <= alpha < n:
         names[alpha] = "A"
     colour = [i for i in range(n) if i != alpha]

@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.errors import SpecsourceWarning
 
-__all__ = ["Image"]
+__all__ = ["Image", "coverage", "stores_cmyk"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,6 +42,11 @@ class Image:
     metadata
         File attributes as OpenImageIO reports them (``ICCProfile`` bytes,
         ``oiio:ColorSpace``, ``oiio:Gamma``, ``CICP``, ``chromaticities``...).
+    cmyk : (H, W, 4) ndarray of uint8, optional
+        The stored samples of a CMYK (or YCCK) JPEG, which ``pixels`` hold only as
+        OpenImageIO's naive RGB conversion; colour management converts these with
+        the file's CMYK ICC profile.  ``None`` for every other image, and where
+        they could not be read (``metadata["specsource:cmyk_error"]`` says why).
     """
 
     path: str
@@ -51,6 +58,7 @@ class Image:
     frames: int = 1
     frame: int = 0
     metadata: dict[str, Any] = field(default_factory=dict)
+    cmyk: npt.NDArray[np.uint8] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.pixels.ndim != 3:
@@ -59,6 +67,10 @@ class Image:
             raise ValueError(
                 f"Image.channel_names: {len(self.channel_names)} names for "
                 f"{self.pixels.shape[2]} channels"
+            )
+        if self.cmyk is not None and self.cmyk.shape != (*self.pixels.shape[:2], 4):
+            raise ValueError(
+                f"Image.cmyk: expected shape {(*self.pixels.shape[:2], 4)}, got {self.cmyk.shape}"
             )
 
     @property
@@ -84,6 +96,11 @@ class Image:
                 return i
         return None
 
+    @property
+    def is_cmyk(self) -> bool:
+        """Whether the file stores CMYK (or YCCK) samples: a CMYK JPEG (see :attr:`cmyk`)."""
+        return stores_cmyk(self.metadata)
+
     def colour_channels(self) -> np.ndarray:
         """The three colour channels ``(H, W, 3)`` at stored depth (grey is replicated)."""
         alpha = self.alpha_index
@@ -101,7 +118,7 @@ class Image:
         a = self.alpha_index
         if a is None:
             return None
-        return _normalised(self.pixels[..., a], self.is_float)
+        return coverage(self.pixels[..., a])
 
     def code_values_8bit(self) -> np.ndarray:
         """Colour channels as 8-bit code values ``(H, W, 3)`` uint8, as the manual uses them.
@@ -125,7 +142,17 @@ class Image:
         return np.rint(np.clip(v, 0.0, 1.0) * 255.0).astype(np.uint8)
 
 
-def _normalised(values: np.ndarray, is_float: bool) -> np.ndarray:
-    if is_float:
+def stores_cmyk(metadata: Mapping[str, Any]) -> bool:
+    """Whether file attributes (:attr:`Image.metadata`) say the samples are CMYK or YCCK."""
+    return str(metadata.get("jpeg:ColorSpace", "")).upper() in ("CMYK", "YCCK")
+
+
+def coverage(values: npt.NDArray[Any]) -> npt.NDArray[np.float32]:
+    """Alpha samples as coverage in [0, 1], float32.
+
+    Float samples are clipped to [0, 1]; integer code values are divided by their
+    type's maximum (255, 65535).
+    """
+    if values.dtype.kind == "f":
         return np.clip(values.astype(np.float32), 0.0, 1.0)
-    return values.astype(np.float32) / float(np.iinfo(values.dtype).max)
+    return values.astype(np.float32) / np.float32(np.iinfo(values.dtype).max)

@@ -10,21 +10,13 @@ colours in the same run, so that the ratio is measured, not quoted.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from specsource.bench.timing import best_time
+
 __all__ = ["benchmark_upsampling"]
-
-
-def _best(fn: Callable[[], Any], repeats: int) -> float:
-    best = np.inf
-    for _ in range(max(1, repeats)):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
 
 
 def benchmark_upsampling(
@@ -71,7 +63,7 @@ def benchmark_upsampling(
     jakob2019_table("sRGB", "reflectance")  # build or load outside the timings
     jakob2019_table("sRGB", "emission")
 
-    cases = [
+    cases: list[tuple[str, str, dict[str, Any], str]] = [
         ("jakob2019", "emission", {}, "2-D slice, plain"),
         ("jakob2019", "reflectance", {}, "3-D table + slice, plain"),
         ("jakob2019", "emission", {"refine": 1}, "2-D slice + 1 GN step (3 nm)"),
@@ -80,7 +72,7 @@ def benchmark_upsampling(
         ("otsu2018", "reflectance", {"near_black_Y": 0.0}, "tree + 3×3"),
         ("smits1999", "emission", {}, "decomposition"),
     ]
-    rows = []
+    rows: list[dict[str, Any]] = []
     for method, mode, opts, what in cases:
         for dtype in (np.float32, np.float64):
             n = len(rgb) if not opts.get("refine") else max(1, len(rgb) // 8)
@@ -93,7 +85,7 @@ def benchmark_upsampling(
                     )
                     model.evaluate(wl)
 
-            dt = _best(run, repeats)
+            dt = best_time(run, repeats)
             rows.append(
                 {
                     "method": method,
@@ -105,7 +97,7 @@ def benchmark_upsampling(
             )
     result: dict[str, Any] = {"n_colours": int(n_colours), "wavelengths": len(wl), "rows": rows}
 
-    api = []
+    api: list[dict[str, Any]] = []
     if colour_api_colours:
         from specsource.spectra._colorimetry import import_colour, quiet_colour
 
@@ -123,7 +115,7 @@ def benchmark_upsampling(
         }
         for method, fn in loops.items():
             with quiet_colour():
-                dt = _best(fn, 1)
+                dt = best_time(fn, 1)
             ours = max(
                 r["colours_per_s"]
                 for r in rows
