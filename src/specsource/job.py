@@ -247,10 +247,15 @@ class Job:
 
     @cached_property
     def linear(self) -> LinearImage | None:
-        """Linear working-space RGB (stage 2, :mod:`specsource.colourspace`); None in rgb3."""
+        """Linear working-space RGB (stage 2, :mod:`specsource.colourspace`); None in rgb3.
+
+        A file is decoded with the config's layer; an image given decoded is linearised
+        with it (its other layers and parts stay in :attr:`image`).
+        """
         if not self.spectral:
             return None
         from specsource.colourspace import linearise
+        from specsource.imaging.image import Image
 
         img = self.image
         t0 = time.perf_counter()
@@ -263,6 +268,7 @@ class Job:
             gamut=c.gamut,
             white_luminance=c.white_luminance,
             exposure_ev=c.exposure,
+            layer=self.config.image.layer if isinstance(self._source, Image) else None,
         )
         self.timings["linearise"] = time.perf_counter() - t0
         return lin
