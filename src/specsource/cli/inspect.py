@@ -1,4 +1,7 @@
-"""``specsource inspect RAYFILE``: what a ray file holds."""
+"""``specsource inspect RAYFILE``: what a ray file holds.
+
+The facts are :func:`specsource.report.rays.ray_file_info`; this module prints them.
+"""
 
 from __future__ import annotations
 
@@ -7,70 +10,7 @@ from typing import Annotated, Any
 
 import typer
 
-__all__ = ["inspect_command", "ray_file_info", "upsample_report_lines"]
-
-_MAX_LISTED_WAVELENGTHS = 64
-
-
-def ray_file_info(path: Path, *, format: str | None = None) -> dict[str, Any]:
-    """Read a ray file in chunks and summarise it (JSON-friendly mapping).
-
-    Keys: ``format``, ``n_rays``, ``total_flux`` (sum of ray fluxes),
-    ``header`` (the file's own header fields), ``wavelengths_nm`` (ray count
-    per distinct wavelength, or a 20-bin histogram when there are more than 64),
-    ``bbox_mm`` (``min`` and ``max`` of x, y, z), ``direction_norm_max_error``
-    and ``sidecar`` (the provenance record, if present).
-    """
-    import numpy as np
-
-    from specsource.formats import iter_rays, probe_rays, read_sidecar
-
-    probe = probe_rays(path, format=format)
-    total = 0.0
-    n = 0
-    lo = np.full(3, np.inf)
-    hi = np.full(3, -np.inf)
-    norm_err = 0.0
-    wl_counts: dict[float, int] = {}
-    wl_min, wl_max = np.inf, -np.inf
-    many = False
-    for batch in iter_rays(path, format=probe.format):
-        if len(batch) == 0:
-            continue
-        n += len(batch)
-        total += batch.total_flux()
-        pos = batch.positions_mm()
-        lo = np.minimum(lo, pos.min(axis=0))
-        hi = np.maximum(hi, pos.max(axis=0))
-        norm = np.sqrt(np.sum(batch.directions().astype(np.float64) ** 2, axis=1))
-        norm_err = max(norm_err, float(np.max(np.abs(norm - 1.0))))
-        wl = batch.wavelength_nm
-        wl_min, wl_max = min(wl_min, float(wl.min())), max(wl_max, float(wl.max()))
-        if not many:
-            values, counts = np.unique(wl, return_counts=True)
-            for v, c in zip(values.tolist(), counts.tolist(), strict=True):
-                wl_counts[v] = wl_counts.get(v, 0) + c
-            many = len(wl_counts) > _MAX_LISTED_WAVELENGTHS
-    if many:
-        edges = np.linspace(wl_min, wl_max, 21)
-        hist = np.zeros(20, np.int64)
-        for batch in iter_rays(path, format=probe.format):
-            hist += np.histogram(batch.wavelength_nm, bins=edges)[0]
-        wavelengths: Any = {"histogram_edges_nm": edges.tolist(), "counts": hist.tolist()}
-    else:
-        wavelengths = {f"{k:g}": v for k, v in sorted(wl_counts.items())}
-    return {
-        "path": str(path),
-        "format": probe.format,
-        "n_rays": n,
-        "total_flux": total,
-        "units": probe.units,
-        "header": probe.header,
-        "wavelengths_nm": wavelengths,
-        "bbox_mm": {"min": lo.tolist() if n else None, "max": hi.tolist() if n else None},
-        "direction_norm_max_error": norm_err,
-        "sidecar": read_sidecar(path),
-    }
+__all__ = ["inspect_command", "upsample_report_lines"]
 
 
 def inspect_command(
@@ -82,6 +22,7 @@ def inspect_command(
 ) -> None:
     """Describe a ray file: format, ray count, total flux, wavelengths, bounding box."""
     from specsource.cli._common import print_json
+    from specsource.report.rays import ray_file_info
 
     info = ray_file_info(rayfile, format=format)
     if json_output:

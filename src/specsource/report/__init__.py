@@ -1,0 +1,40 @@
+"""What an image, a ray file or chosen pixels hold, as JSON-friendly mappings.
+
+The facts the ``info``, ``inspect`` and ``spectra`` commands print, computed here so that
+Python callers get the same values (the commands only parse their arguments and print):
+
+- :func:`~specsource.report.image.image_info` — an image file and the linear RGB it becomes
+  (``specsource info``);
+- :func:`~specsource.report.rays.ray_file_info` — a ray file (``specsource inspect``);
+- :func:`~specsource.report.spectra.pixel_spectra` and
+  :func:`~specsource.report.spectra.write_spectra` — the spectra chosen pixels become, and
+  the plot or the spectral OpenEXR of an image (``specsource spectra``).
+
+Images go through a :class:`specsource.job.Job`: the decoded and linearised image is the
+one ``convert``'s spectral mode would use.  Names load on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__all__ = [
+    "ray_file_info",
+]
+
+_LAZY = {
+    "ray_file_info": "specsource.report.rays",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'specsource.report' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
