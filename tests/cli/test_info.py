@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import json
 import struct
-import warnings
 import zlib
 
 import numpy as np
 import pytest
 
-from specsource.cli.info import INFO_KEYS
 from specsource.cli.main import main
 from specsource.colourspace import icc
 from specsource.colourspace import spaces as sp
+from specsource.report.image import INFO_KEYS, image_info
 
 
 def _png(path, pixels: np.ndarray, chunks=()) -> None:
@@ -39,7 +38,13 @@ def _run(capsys, *args: str) -> tuple[int, dict | str, str]:
     return code, (json.loads(out) if "--json" in args and code == 0 else out), err
 
 
-def test_json_keys_and_values_for_adobe_rgb_png(tmp_path, capsys):
+def _as_printed(info: dict) -> dict:
+    """``info`` through JSON, as ``--json`` prints it."""
+    return json.loads(json.dumps(info, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))
+
+
+def test_json_is_image_info_for_adobe_rgb_png(tmp_path, capsys):
+    """The values themselves are tested on the library (tests/report/test_image_info.py)."""
     s = sp.lookup_space("Adobe RGB (1998)")
     profile = icc.build_profile(s.primaries, s.white, s.transfer, description="Adobe RGB (1998)")
     px = np.zeros((3, 4, 3), np.uint8)
@@ -50,22 +55,21 @@ def test_json_keys_and_values_for_adobe_rgb_png(tmp_path, capsys):
     code, info, err = _run(capsys, str(path), "--json")
     assert code == 0, err
     assert list(info)[: len(INFO_KEYS)] == list(INFO_KEYS)
-    assert (info["format"], info["width"], info["height"], info["channels"], info["bit_depth"],
-            info["frames"]) == ("png", 4, 3, 3, 8, 1)  # fmt: skip
-    assert (info["colourspace"], info["rule"], info["transfer"], info["working_space"]) == (
-        "Adobe RGB (1998)", "icc", "gamma 2.19922", "sRGB")  # fmt: skip
-    assert info["nan_pixels"] == 0
-    assert info["negative_pixels"] == 1 and info["clipped_pixels"] == 1
-    assert info["assumed"] is False
-    for key in ("linear_min", "linear_max", "linear_mean"):
-        assert len(info[key]) == 3 and all(isinstance(v, float) for v in info[key])
-    assert info["linear_min"] == [0.0, 0.0, 0.0]
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=r'.*"Matplotlib" related API')
-        import colour
-    green = colour.RGB_to_RGB([0, 1, 0], "Adobe RGB (1998)", "sRGB", "Bradford")
-    np.testing.assert_allclose(info["linear_max"], [1, max(green[1], 1), 1], atol=2e-4)
-    assert info["emitting_pixels"] == 2
+    assert (info["colourspace"], info["rule"], info["negative_pixels"]) == ("Adobe RGB (1998)", "icc", 1)
+    assert info == _as_printed(image_info(path))
+
+
+def test_options_reach_image_info(tmp_path, capsys):
+    path = tmp_path / "p.png"
+    _png(path, np.full((2, 2, 3), 200, np.uint8), [(b"sRGB", b"\x00")])
+    code, info, err = _run(capsys, str(path), "--json", "--working-space", "Rec.2020",
+                           "--exposure", "1", "--white-luminance", "250", "--gamut", "keep")  # fmt: skip
+    assert code == 0, err
+    assert (info["working_space"], info["exposure_ev"], info["white_luminance_cd_m2"]) == (
+        "Rec.2020", 1.0, 250.0)  # fmt: skip
+    assert info == _as_printed(
+        image_info(path, working_space="Rec.2020", exposure=1, white_luminance=250, gamut="keep")
+    )
 
 
 def test_assumed_and_working_space_option(tmp_path, capsys):

@@ -231,7 +231,7 @@ def test_frame_output_path():
 
 
 def test_info_on_hdr10_video(videos):
-    from specsource.cli.info import INFO_KEYS, image_info
+    from specsource.report.image import INFO_KEYS, image_info
 
     info = image_info(videos["hevc_pq"], time_s=0.1)
     assert list(info)[: len(INFO_KEYS)] == list(INFO_KEYS)

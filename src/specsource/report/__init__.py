@@ -20,10 +20,16 @@ import importlib
 from typing import Any
 
 __all__ = [
+    "INFO_KEYS",
+    "image_info",
     "ray_file_info",
+    "upsampling_report",
 ]
 
 _LAZY = {
+    "INFO_KEYS": "specsource.report.image",
+    "image_info": "specsource.report.image",
+    "upsampling_report": "specsource.report.image",
     "ray_file_info": "specsource.report.rays",
 }
 
