@@ -22,12 +22,14 @@ __all__ = [
     "convert",
     "image_info",
     "linearise",
+    "pixel_spectra",
     "plan",
     "ray_file_info",
     "read_image",
     "read_rays",
     "upsample",
     "upsample_coefficients",
+    "write_spectra",
 ]
 
 _LAZY = {
@@ -41,12 +43,14 @@ _LAZY = {
     "convert": "specsource.source",
     "image_info": "specsource.report.image",
     "linearise": "specsource.colourspace",
+    "pixel_spectra": "specsource.report.spectra",
     "plan": "specsource.job",
     "ray_file_info": "specsource.report.rays",
     "read_image": "specsource.imaging.decode",
     "read_rays": "specsource.formats",
     "upsample": "specsource.spectra",
     "upsample_coefficients": "specsource.spectra",
+    "write_spectra": "specsource.report.spectra",
 }
 
 

@@ -122,33 +122,31 @@ def test_text_output_and_defaults(cli, png, tmp_path):
     assert cli("spectra", png, "-p", "1,0", "-o", tmp_path / "q.png", "-q").out == ""
 
 
-def test_options_follow_convert(cli, png, linear, tmp_path):
-    """Reflectance under an illuminant, exposure, white luminance, refinement, a grid."""
-    r = cli("spectra", png, "-p", "1,1", "-o", tmp_path / "r.png", "--json", "-m", "MALLETT2019",
-            "--interpretation", "reflectance", "--illuminant", "A", "--exposure", "1",
-            "--white-luminance", "250", "--wavelength-range", "400,700", "--step", "12.5")  # fmt: skip
+def test_options_reach_the_library(cli, png, tmp_path):
+    """``--json`` is :func:`specsource.write_spectra`'s report; its values per option are
+    tested on the library (tests/report/test_pixel_spectra.py)."""
+    plot = tmp_path / "r.png"
+    r = cli("spectra", png, "-p", "1,1", "-p", "3,2", "-o", plot, "--json", "-m", "MALLETT2019",
+            "-m", "smits1999", "--interpretation", "reflectance", "--illuminant", "A",
+            "--exposure", "1", "--white-luminance", "250", "--wavelength-range", "400,700",
+            "--step", "12.5", "--nan", "zero", "--gamut", "keep")  # fmt: skip
     assert r.code == 0, r.err
-    info = json.loads(r.out)
-    wl = np.arange(400.0, 700.1, 12.5)
-    np.testing.assert_array_equal(info["wavelengths_nm"], wl)
-    facts = (info["illuminant"], info["white_luminance_cd_m2"], info["exposure_ev"])
-    assert facts == ("A", 250.0, 1.0)
-    rgb = np.minimum(linear[1, 1] * 2.0, 1.0)
-    np.testing.assert_allclose(info["pixels"][0]["rgb"], rgb, rtol=1e-6)
-    want = upsample(np.array(info["pixels"][0]["rgb"]), "mallett2019", mode="reflectance",
-                    illuminant="A", wavelengths_nm=wl, white_luminance_cd_m2=250.0)  # fmt: skip
-    np.testing.assert_allclose(info["pixels"][0]["spectra"]["mallett2019"], want, rtol=1e-12)
+    want = specsource.pixel_spectra(
+        png, ["1,1", (3, 2)], methods=["mallett2019", "smits1999"], step_nm=12.5,
+        interpretation="reflectance", illuminant="A", exposure=1, white_luminance=250,
+        wavelength_range="400,700", nan="zero", gamut="keep",
+    )  # fmt: skip
+    assert json.loads(r.out) == want | {"plot": str(plot)}
+    assert want["illuminant"] == "A" and want["exposure_ev"] == 1.0
 
     r = cli("spectra", png, "-p", "3,2", "-o", tmp_path / "f.png", "--json", "--refine", "1",
-            "-m", "jakob2019", "-m", "smits1999")  # fmt: skip
+            "-m", "jakob2019", "-m", "smits1999", "--working-space", "sRGB",
+            "--colourspace", "sRGB")  # fmt: skip
     assert r.code == 0, r.err
-    info = json.loads(r.out)
-    assert info["refine"] == 1
-    rgb = linear[2, 3]
-    want = upsample(rgb, refine=1, wavelengths_nm=WL_DEFAULT, white_luminance_cd_m2=100.0)
-    np.testing.assert_allclose(info["pixels"][0]["spectra"]["jakob2019"], want, rtol=1e-12)
-    want = upsample(rgb, "smits1999", wavelengths_nm=WL_DEFAULT, white_luminance_cd_m2=100.0)
-    np.testing.assert_allclose(info["pixels"][0]["spectra"]["smits1999"], want, rtol=1e-12)
+    want = specsource.pixel_spectra(png, [(3, 2)], methods=["jakob2019", "smits1999"], refine=1,
+                                    working_space="sRGB", colourspace="sRGB")  # fmt: skip
+    assert json.loads(r.out) == want | {"plot": str(tmp_path / "f.png")}
+    assert want["refine"] == 1
 
 
 def test_exr_reads_back_with_colour(cli, png, linear, tmp_path):

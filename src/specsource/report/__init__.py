@@ -21,9 +21,14 @@ from typing import Any
 
 __all__ = [
     "INFO_KEYS",
+    "UNITS",
     "image_info",
+    "parse_pixel",
+    "pixel_spectra",
     "ray_file_info",
     "upsampling_report",
+    "wavelength_grid",
+    "write_spectra",
 ]
 
 _LAZY = {
@@ -31,6 +36,11 @@ _LAZY = {
     "image_info": "specsource.report.image",
     "upsampling_report": "specsource.report.image",
     "ray_file_info": "specsource.report.rays",
+    "UNITS": "specsource.report.spectra",
+    "parse_pixel": "specsource.report.spectra",
+    "pixel_spectra": "specsource.report.spectra",
+    "wavelength_grid": "specsource.report.spectra",
+    "write_spectra": "specsource.report.spectra",
 }
 
 
