@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, cast
 
 import typer
+
+if TYPE_CHECKING:
+    from specsource.job import ConvertResult
 
 __all__ = ["demo_command", "examples_dir"]
 
@@ -68,6 +71,7 @@ def demo_command(
             output_dir / "TestBitmapSpectral31Bands.tm25ray",
             wizard | {"bands": 31, "rays-per-pixel": 150},
         )
+    first_path = cast("ConvertResult", first).path
     print(
-        f"done: insert the files as a file source at (0,0,0); `specsource inspect {first.path}` describes one"
-    )  # type: ignore[attr-defined]
+        f"done: insert the files as a file source at (0,0,0); `specsource inspect {first_path}` describes one"
+    )
