@@ -20,12 +20,16 @@ __all__ = [
     "Target",
     "__version__",
     "convert",
+    "image_info",
     "linearise",
+    "pixel_spectra",
     "plan",
+    "ray_file_info",
     "read_image",
     "read_rays",
     "upsample",
     "upsample_coefficients",
+    "write_spectra",
 ]
 
 _LAZY = {
@@ -37,12 +41,16 @@ _LAZY = {
     "Target": "specsource.geometry",
     "UPSAMPLE_METHODS": "specsource.spectra",
     "convert": "specsource.source",
+    "image_info": "specsource.report.image",
     "linearise": "specsource.colourspace",
+    "pixel_spectra": "specsource.report.spectra",
     "plan": "specsource.job",
+    "ray_file_info": "specsource.report.rays",
     "read_image": "specsource.imaging.decode",
     "read_rays": "specsource.formats",
     "upsample": "specsource.spectra",
     "upsample_coefficients": "specsource.spectra",
+    "write_spectra": "specsource.report.spectra",
 }
 
 

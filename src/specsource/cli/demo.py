@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, cast
 
 import typer
 
 from specsource.examples import examples_dir
+
+if TYPE_CHECKING:
+    from specsource.job import ConvertResult
 
 __all__ = ["demo_command", "examples_dir"]
 
@@ -57,6 +60,7 @@ def demo_command(
             output_dir / "TestBitmapSpectral31Bands.tm25ray",
             wizard | {"bands": 31, "rays-per-pixel": 150},
         )
+    first_path = cast("ConvertResult", first).path
     print(
-        f"done: insert the files as a file source at (0,0,0); `specsource inspect {first.path}` describes one"
+        f"done: insert the files as a file source at (0,0,0); `specsource inspect {first_path}` describes one"
     )
