@@ -42,7 +42,7 @@ DEFINITIONS: dict[str, str] = {
     "n_rays": "rays written",
     "file_mb": "ray file size, MB (10^6 bytes)",
     "decode_s": "stage time: read_image (decode the PNG)",
-    "upsample_s": "stage time: linearise + plan_spectral (upsampling, pixel power, ray budget, bands); rgb3: the manual's count rule",
+    "upsample_s": "stage time: linearise, crop, upsample and allocate (pixel power, ray budget, bands); rgb3: the manual's count rule",
     "generate_s": "stage time: inside the ray generator (points, directions, wavelengths, fluxes)",
     "write_s": "stage time: the file-order shuffle and the writer",
     "time_ratio": "seconds / the default conversion's seconds (jakob2019, continuous, stratified, 10 rays per pixel) measured in the same run, before and after the grid (the faster kept)",

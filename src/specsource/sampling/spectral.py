@@ -163,7 +163,7 @@ def iter_spectral_rays(
     Parameters
     ----------
     plan
-        From :func:`specsource.source.plan_spectral`.
+        From :func:`specsource.sampling.spectral_plan.plan_spectral`.
     scene, target
         Geometry.
     seed, frame
