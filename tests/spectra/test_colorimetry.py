@@ -5,15 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from specsource.colourspace.colorimetry import (
+    LAB_MATRIX,
+    delta_E_2000,
+    lab_f_derivative,
+    xyz_to_lab,
+)
 from specsource.errors import OptionError
 from specsource.spectra._colorimetry import (
     SPECTRAL_COLOURSPACES,
     colorimetry,
-    delta_E_2000,
     illuminant_spd,
     interpolation_matrix,
     resolve_colourspace,
-    xyz_to_lab,
 )
 
 
@@ -84,17 +88,59 @@ def test_illuminant_normalised_and_extended(colour, harness):
         illuminant_spd("D66")
 
 
-def test_lab_and_delta_e_match_colour(colour, harness):
+def _xyz_samples(white: np.ndarray) -> np.ndarray:
     rng = np.random.default_rng(5)
-    XYZ = rng.random((50, 3)) * harness.white
-    XYZ[0] = 1e-6  # the linear segment
-    lab = xyz_to_lab(XYZ, harness.white)
+    XYZ = rng.random((200, 3)) * white * 1.2
+    XYZ[0] = 1e-6 * white  # the linear segment, every component
+    XYZ[1] = [1e-4, 0.5, 2e-3]  # mixed segments
+    XYZ[2] = [-1e-3, 0.2, 0.1]  # negative X (out-of-gamut spectra): the line continues
+    XYZ[3] = white
+    XYZ[4] = 0.0
+    return XYZ
+
+
+@pytest.mark.parametrize("scale", [1.0, 100.0, 1e-3])
+def test_lab_equals_colour(colour, harness, scale):
+    white = harness.white * scale
+    XYZ = _xyz_samples(white)
+    lab = xyz_to_lab(XYZ, white)
+    want = colour.XYZ_to_Lab(XYZ / white[1], colour.XYZ_to_xy(white))
+    np.testing.assert_allclose(lab, want, rtol=1e-10, atol=1e-10)
+    np.testing.assert_array_equal(xyz_to_lab(white, white), [100.0, 0.0, 0.0])
+    assert xyz_to_lab(XYZ[5], white).shape == (3,)
+    assert xyz_to_lab(XYZ.reshape(10, 20, 3), white).shape == (10, 20, 3)
+
+
+def test_lab_derivative_is_the_jacobian(harness):
+    white = harness.white
+    XYZ = _xyz_samples(white)[:-1]  # not 0, where f has a kink
+    h = 1e-7
+    for k in range(3):
+        step = np.zeros(3)
+        step[k] = h
+        numeric = (xyz_to_lab(XYZ + step, white) - xyz_to_lab(XYZ - step, white)) / (2 * h)
+        analytic = LAB_MATRIX[:, k] * lab_f_derivative(XYZ, white)[:, k : k + 1]
+        np.testing.assert_allclose(analytic, numeric, rtol=1e-5, atol=1e-3)
+
+
+def test_delta_e_2000_equals_colour(colour, harness):
+    white = harness.white
+    XYZ = _xyz_samples(white)
+    lab_1, lab_2 = xyz_to_lab(XYZ[:100], white), xyz_to_lab(XYZ[100:], white)
+    dE = delta_E_2000(lab_1, lab_2)
+    np.testing.assert_allclose(dE, colour.delta_E(lab_1, lab_2, method="CIE 2000"), rtol=1e-10)
+    # what the spectral tests' oracle computes from XYZ, colour-science end to end (its white
+    # via xy differs in the last bits: compare near pairs, away from CIEDE2000's hue flips)
+    near = XYZ[:100] * (1.0 + 0.02 * np.random.default_rng(6).standard_normal((100, 3)))
     np.testing.assert_allclose(
-        lab, colour.XYZ_to_Lab(XYZ, harness.white_xy), rtol=1e-10, atol=1e-10
+        delta_E_2000(lab_1, xyz_to_lab(near, white)),
+        harness.delta_E(XYZ[:100], near),
+        rtol=1e-10,
+        atol=1e-12,
     )
-    dE = delta_E_2000(XYZ[:25], XYZ[25:], harness.white)
-    ref = harness.delta_E(XYZ[:25], XYZ[25:])
-    np.testing.assert_allclose(dE, ref, rtol=1e-10)
+    np.testing.assert_array_equal(delta_E_2000(lab_1, lab_1), 0.0)
+    # broadcast: many colours against one
+    np.testing.assert_allclose(delta_E_2000(lab_1, lab_2[0]), delta_E_2000(lab_1, lab_2[[0] * 100]))
 
 
 def test_interpolation_matrix_is_np_interp():

@@ -1,7 +1,8 @@
-"""The bench's error measures, in NumPy only: CIE L*a*b*, CIEDE2000, PSNR, RMSE, Pareto front.
+"""The bench's error measures: CIE L*a*b*, CIEDE2000, PSNR, RMSE, Pareto front.
 
-Each function is a closed form, checked against colour-science (CIEDE2000, L*a*b*) and
-constructed cases in ``tests/bench/test_metrics.py``.
+CIE L*a*b* and CIEDE2000 are the package's own (:mod:`specsource.colourspace.colorimetry`);
+the rest are closed forms in NumPy.  All are checked against colour-science (CIEDE2000,
+L*a*b*) and constructed cases in ``tests/bench/test_metrics.py``.
 """
 
 from __future__ import annotations
@@ -10,6 +11,9 @@ import math
 from typing import Any
 
 import numpy as np
+
+from specsource.colourspace.colorimetry import delta_E_2000 as ciede2000
+from specsource.colourspace.colorimetry import xyz_to_lab
 
 __all__ = [
     "ciede2000",
@@ -20,92 +24,6 @@ __all__ = [
     "summary",
     "xyz_to_lab",
 ]
-
-_EPSILON = 216.0 / 24389.0  # (6/29)³
-_KAPPA = 24389.0 / 27.0  # (29/3)³
-
-
-def xyz_to_lab(xyz: Any, white_xyz: Any) -> np.ndarray:
-    """CIE 1976 L*a*b* of tristimulus values relative to a white.
-
-    Parameters
-    ----------
-    xyz : (..., 3) array_like
-        Tristimulus values, in the units of ``white_xyz``.
-    white_xyz : (3,) array_like
-        The reference white (its ``L*`` is 100).
-
-    Returns
-    -------
-    (..., 3) ndarray
-        ``L*`` (0–100 for colours darker than the white), ``a*``, ``b*``.
-    """
-    t = np.asarray(xyz, np.float64) / np.asarray(white_xyz, np.float64)
-    f = np.where(t > _EPSILON, np.cbrt(t), (_KAPPA * t + 16.0) / 116.0)
-    lab = np.empty_like(f)
-    lab[..., 0] = 116.0 * f[..., 1] - 16.0
-    lab[..., 1] = 500.0 * (f[..., 0] - f[..., 1])
-    lab[..., 2] = 200.0 * (f[..., 1] - f[..., 2])
-    return lab
-
-
-def ciede2000(lab_1: Any, lab_2: Any) -> np.ndarray:
-    """CIEDE2000 colour difference (Sharma, Wu & Dalal 2005; ``k_L = k_C = k_H = 1``).
-
-    Parameters
-    ----------
-    lab_1, lab_2 : (..., 3) array_like
-        CIE L*a*b* colours (broadcast against each other).
-
-    Returns
-    -------
-    (...) ndarray
-        ΔE00 per pair (0 for identical colours).
-    """
-    l1, a1, b1 = np.moveaxis(np.asarray(lab_1, np.float64), -1, 0)
-    l2, a2, b2 = np.moveaxis(np.asarray(lab_2, np.float64), -1, 0)
-    c_bar = 0.5 * (np.hypot(a1, b1) + np.hypot(a2, b2))
-    c7 = c_bar**7
-    g = 0.5 * (1.0 - np.sqrt(c7 / (c7 + 25.0**7)))
-    a1p, a2p = (1.0 + g) * a1, (1.0 + g) * a2
-    c1p, c2p = np.hypot(a1p, b1), np.hypot(a2p, b2)
-    h1p = np.degrees(np.arctan2(b1, a1p)) % 360.0
-    h2p = np.degrees(np.arctan2(b2, a2p)) % 360.0
-    zero = (c1p * c2p) == 0.0
-
-    dl = l2 - l1
-    dc = c2p - c1p
-    dh = h2p - h1p
-    dh = np.where(dh > 180.0, dh - 360.0, np.where(dh < -180.0, dh + 360.0, dh))
-    dh = np.where(zero, 0.0, dh)
-    dhh = 2.0 * np.sqrt(c1p * c2p) * np.sin(np.radians(dh) / 2.0)
-
-    l_bar = 0.5 * (l1 + l2)
-    cp_bar = 0.5 * (c1p + c2p)
-    hsum = h1p + h2p
-    h_bar = np.where(
-        np.abs(h1p - h2p) <= 180.0,
-        0.5 * hsum,
-        np.where(hsum < 360.0, 0.5 * (hsum + 360.0), 0.5 * (hsum - 360.0)),
-    )
-    h_bar = np.where(zero, hsum, h_bar)
-    t = (
-        1.0
-        - 0.17 * np.cos(np.radians(h_bar - 30.0))
-        + 0.24 * np.cos(np.radians(2.0 * h_bar))
-        + 0.32 * np.cos(np.radians(3.0 * h_bar + 6.0))
-        - 0.20 * np.cos(np.radians(4.0 * h_bar - 63.0))
-    )
-    d_theta = 30.0 * np.exp(-(((h_bar - 275.0) / 25.0) ** 2))
-    cp7 = cp_bar**7
-    r_c = 2.0 * np.sqrt(cp7 / (cp7 + 25.0**7))
-    s_l = 1.0 + 0.015 * (l_bar - 50.0) ** 2 / np.sqrt(20.0 + (l_bar - 50.0) ** 2)
-    s_c = 1.0 + 0.045 * cp_bar
-    s_h = 1.0 + 0.015 * cp_bar * t
-    r_t = -np.sin(np.radians(2.0 * d_theta)) * r_c
-    return np.sqrt(
-        (dl / s_l) ** 2 + (dc / s_c) ** 2 + (dhh / s_h) ** 2 + r_t * (dc / s_c) * (dhh / s_h)
-    )
 
 
 def summary(values: Any) -> tuple[float, float]:

@@ -51,13 +51,11 @@ __all__ = [
     "Colorimetry",
     "cmfs_at",
     "colorimetry",
-    "delta_E_2000",
     "illuminant_spd",
     "import_colour",
     "interpolation_matrix",
     "quiet_colour",
     "resolve_colourspace",
-    "xyz_to_lab",
 ]
 
 #: Wavelengths (nm) of the colorimetric forward model and of every round trip.
@@ -391,58 +389,4 @@ def colorimetry(colourspace: str = "sRGB") -> Colorimetry:
         white_XYZ=white,
         rgb_to_xyz=m,
         xyz_to_rgb=m_inv,
-    )
-
-
-def _f_lab(t: np.ndarray) -> np.ndarray:
-    d3 = (6.0 / 29.0) ** 3
-    return np.where(t > d3, np.cbrt(np.maximum(t, 0.0)), t * (841.0 / 108.0) + 4.0 / 29.0)
-
-
-def xyz_to_lab(XYZ: np.ndarray, white_XYZ: np.ndarray) -> np.ndarray:
-    """CIE 1976 L*a*b* (L* in 0–100) of XYZ relative to ``white_XYZ``.
-
-    Parameters
-    ----------
-    XYZ : (..., 3) array_like
-        Tristimulus values on the scale of ``white_XYZ``.
-    white_XYZ : (3,) array_like
-        Reference white.
-
-    Returns
-    -------
-    (..., 3) ndarray
-    """
-    f = _f_lab(np.asarray(XYZ, float) / np.asarray(white_XYZ, float))
-    return np.stack(
-        [
-            116.0 * f[..., 1] - 16.0,
-            500.0 * (f[..., 0] - f[..., 1]),
-            200.0 * (f[..., 1] - f[..., 2]),
-        ],
-        -1,
-    )
-
-
-def delta_E_2000(XYZ_a: np.ndarray, XYZ_b: np.ndarray, white_XYZ: np.ndarray) -> np.ndarray:
-    """CIEDE2000 colour difference (colour-science's implementation).
-
-    Parameters
-    ----------
-    XYZ_a, XYZ_b : (..., 3) array_like
-        Tristimulus values on the scale of ``white_XYZ``.
-    white_XYZ : (3,) array_like
-        Reference white of the CIELAB conversion.
-
-    Returns
-    -------
-    (...) ndarray
-        ΔE00, dimensionless (1 ≈ just noticeable).
-    """
-    colour = import_colour()
-    return np.asarray(
-        colour.difference.delta_E_CIE2000(
-            xyz_to_lab(XYZ_a, white_XYZ), xyz_to_lab(XYZ_b, white_XYZ)
-        ),
-        float,
     )

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from specsource.colourspace.colorimetry import LAB_MATRIX, lab_f_derivative, xyz_to_lab
 from specsource.spectra._colorimetry import Colorimetry
 
 __all__ = [
@@ -35,10 +36,6 @@ __all__ = [
 LAMBDA_MIN_NM = 360.0
 LAMBDA_MAX_NM = 780.0
 _SPAN = LAMBDA_MAX_NM - LAMBDA_MIN_NM
-
-# L*a*b* = _A_LAB @ f(XYZ / XYZn) - (16, 0, 0)
-_A_LAB = np.array([[0.0, 116.0, 0.0], [500.0, -500.0, 0.0], [0.0, 200.0, -200.0]])
-_D3 = (6.0 / 29.0) ** 3
 
 
 def sigmoid(x: np.ndarray) -> np.ndarray:
@@ -169,7 +166,7 @@ class ForwardModel:
 
     def lab(self, XYZ: np.ndarray) -> np.ndarray:
         """CIELAB relative to :attr:`white`."""
-        return _lab(XYZ, self.white)
+        return xyz_to_lab(XYZ, self.white)
 
 
 def _catmull_rom_matrix(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
@@ -203,21 +200,6 @@ def _spectra(x: np.ndarray) -> np.ndarray:
     s *= 0.5
     s += 0.5
     return s
-
-
-def _lab(XYZ: np.ndarray, white: np.ndarray) -> np.ndarray:
-    t = XYZ / white
-    f = np.where(t > _D3, np.cbrt(np.maximum(t, 0.0)), t * (841.0 / 108.0) + 4.0 / 29.0)
-    lab = f @ _A_LAB.T
-    lab[:, 0] -= 16.0
-    return lab
-
-
-def _dlab_dxyz(XYZ: np.ndarray, white: np.ndarray) -> np.ndarray:
-    """d f(XYZ/white) / d XYZ, diagonal, (n, 3)."""
-    t = XYZ / white
-    d = np.where(t > _D3, 1.0 / (3.0 * np.cbrt(np.maximum(t, 1e-300)) ** 2), 841.0 / 108.0)
-    return d / white
 
 
 def _solve3(J: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -320,7 +302,7 @@ def _gn_chunk(lab_t, c, model, iterations, tol, c_max, halvings):
     T, W, TW, white = model.T, model.W, model.TW, model.white
     x = c @ T
     XYZ = _spectra(x) @ W
-    res = _lab(XYZ, white) - lab_t
+    res = xyz_to_lab(XYZ, white) - lab_t
     r2 = np.einsum("ni,ni->n", res, res)
     active = r2 > tol * tol
     for _ in range(iterations):
@@ -336,8 +318,8 @@ def _gn_chunk(lab_t, c, model, iterations, tol, c_max, halvings):
         dS *= q
         dS *= 0.5
         JX = (dS @ TW).reshape(-1, 3, 3)  # [n, k (coefficient), a (XYZ)]
-        dfx = _dlab_dxyz(XYZ[idx], white)
-        J = np.einsum("ij,nj,nkj->nik", _A_LAB, dfx, JX)
+        dfx = lab_f_derivative(XYZ[idx], white)
+        J = np.einsum("ij,nj,nkj->nik", LAB_MATRIX, dfx, JX)
         step = _solve3(J, res[idx])
         ca = c[idx]
         r2a = r2[idx]
@@ -353,7 +335,7 @@ def _gn_chunk(lab_t, c, model, iterations, tol, c_max, halvings):
                 cn[over] *= (c_max / m[over])[:, None]
             xn = cn @ T
             XYZn = _spectra(xn) @ W
-            resn = _lab(XYZn, white) - lab_t[idx[t_idx]]
+            resn = xyz_to_lab(XYZn, white) - lab_t[idx[t_idx]]
             r2n = np.einsum("ni,ni->n", resn, resn)
             good = r2n < r2a[t_idx]
             g_loc = t_idx[good]
@@ -452,9 +434,9 @@ def _refine_block(lab_t, c, model: ForwardModel, c_max: float) -> np.ndarray:
     S *= q
     S *= 0.5
     JX = (S @ TW).reshape(-1, 3, 3)
-    res = _lab(XYZ, white) - lab_t
+    res = xyz_to_lab(XYZ, white) - lab_t
     r2 = np.einsum("ni,ni->n", res, res)
-    J = np.einsum("ij,nj,nkj->nik", _A_LAB, _dlab_dxyz(XYZ, white), JX)
+    J = np.einsum("ij,nj,nkj->nik", LAB_MATRIX, lab_f_derivative(XYZ, white), JX)
     step = _solve3(J, res)
     best = c.copy()
     todo = np.ones(len(c), bool)

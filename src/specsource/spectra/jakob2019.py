@@ -59,6 +59,7 @@ from typing import Any
 
 import numpy as np
 
+from specsource.colourspace.colorimetry import delta_E_2000, xyz_to_lab
 from specsource.errors import OptionError
 from specsource.spectra._base import (
     Request,
@@ -67,7 +68,7 @@ from specsource.spectra._base import (
     begin_request,
 )
 from specsource.spectra._cache import cache_dir, input_key, load_npz, save_npz
-from specsource.spectra._colorimetry import Colorimetry, colorimetry, delta_E_2000
+from specsource.spectra._colorimetry import Colorimetry, colorimetry
 from specsource.spectra._sigmoid import (
     LAMBDA_MAX_NM,
     LAMBDA_MIN_NM,
@@ -894,7 +895,7 @@ def _report(
         if req.mode == "emission":  # chromaticity at Y = 1: scale-free
             yw = np.where(want[:, 1] > 0, want[:, 1], 1.0)[:, None]
             got, want = got / yw, want / yw
-        return delta_E_2000(got, want, white)
+        return delta_E_2000(xyz_to_lab(got, white), xyz_to_lab(want, white))
 
     live = np.flatnonzero(scale > 0)
     worst = 0.0
