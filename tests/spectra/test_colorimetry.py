@@ -11,13 +11,13 @@ from specsource.colourspace.colorimetry import (
     lab_f_derivative,
     xyz_to_lab,
 )
+from specsource.colourspace.spaces import resolve_colourspace
 from specsource.errors import OptionError
 from specsource.spectra._colorimetry import (
     SPECTRAL_COLOURSPACES,
     colorimetry,
     illuminant_spd,
     interpolation_matrix,
-    resolve_colourspace,
 )
 
 

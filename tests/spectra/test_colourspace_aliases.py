@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import pytest
 
-from specsource.colourspace.spaces import working_space
+from specsource.colourspace.spaces import resolve_colourspace, working_space
 from specsource.errors import OptionError
-from specsource.spectra._colorimetry import SPECTRAL_COLOURSPACES, resolve_colourspace
+from specsource.spectra._colorimetry import SPECTRAL_COLOURSPACES
 
 #: spectra/_colorimetry.py ``_ALIASES`` (keys: lower case, ASCII letters and digits only).
 OLD_SPECTRAL_ALIASES = {
@@ -72,10 +72,14 @@ OLD_WORKING_ALIASES = {
 SPELLINGS = {
     "sRGB": "sRGB",
     "Rec.709": "sRGB",
+    "ITU-R BT.709": "sRGB",
+    "lin_rec709_scene": "sRGB",
+    "Linear Rec.709 (sRGB)": "sRGB",
     "Linear sRGB": "sRGB",
     "ITU-R BT.2020": "Rec.2020",
     "Linear Rec.2020": "Rec.2020",
     "ACES - ACEScg": None,  # not an alias of either table
+    "lin_ap1": "ACEScg",
     "Display P3": "Display P3",
     "P3-D65": "Display P3",
     "display p3": "Display P3",
@@ -94,6 +98,11 @@ def test_old_working_aliases_resolve(alias, canonical):
     space = working_space(alias)
     assert space.name == canonical
     assert space.transfer.is_linear
+    if canonical in SPECTRAL_COLOURSPACES:  # one table: every working name works for spectra
+        assert resolve_colourspace(alias) == canonical
+    else:
+        with pytest.raises(OptionError, match="no spectral model"):
+            resolve_colourspace(alias)
 
 
 @pytest.mark.parametrize(("name", "canonical"), sorted(SPELLINGS.items()))

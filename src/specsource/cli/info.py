@@ -193,9 +193,9 @@ def upsampling_report(lin: Any, method: str = "jakob2019") -> dict[str, Any]:
 
     import numpy as np
 
+    from specsource.colourspace.spaces import resolve_colourspace
     from specsource.errors import OptionError
     from specsource.spectra import upsample_coefficients
-    from specsource.spectra._colorimetry import resolve_colourspace
 
     try:
         space = resolve_colourspace(lin.working_space)

@@ -261,12 +261,12 @@ gamut, white_luminance, exposure, layer
 
     from specsource.cli._common import print_json
     from specsource.colourspace import linearise
+    from specsource.colourspace.spaces import resolve_colourspace
     from specsource.colourspace.spaces import working_space as working_space_named
     from specsource.config import SpectralOptions
     from specsource.errors import OptionError
     from specsource.imaging.decode import read_image
     from specsource.spectra import UPSAMPLE_METHODS, upsample_coefficients
-    from specsource.spectra._colorimetry import resolve_colourspace
 
     # -- the options, before any work ------------------------------------------------------
     names: list[str] = []

@@ -32,12 +32,14 @@ if TYPE_CHECKING:
 
 __all__ = [
     "SPACES",
+    "SPECTRAL_WHITES",
     "WORKING_SPACES",
     "ColourSpace",
     "conversion_matrix",
     "custom_space",
     "lookup_space",
     "match_primaries",
+    "resolve_colourspace",
     "space_names",
     "working_space",
 ]
@@ -225,7 +227,7 @@ SPACES: tuple[ColourSpace, ...] = (
            "NTSC 1953"),
 )  # fmt: skip
 
-#: Working spaces linear RGB can be produced in (canonical names, as the spectra use).
+#: Working spaces linear RGB can be produced in: canonical name → its named space.
 WORKING_SPACES: dict[str, str] = {
     "sRGB": "Linear sRGB",
     "Rec.2020": "Linear Rec.2020",
@@ -234,6 +236,19 @@ WORKING_SPACES: dict[str, str] = {
     "ACES2065-1": "ACES2065-1",
 }
 
+#: The working spaces with a spectral model (those :mod:`specsource.spectra` upsamples
+#: from): canonical name → the illuminant whose spectrum is its white (a name of
+#: colour-science's ``SDS_ILLUMINANTS``, or ``"ACES"``: the CIE D series at the ACES white
+#: point, as pbrt-v4 does).
+SPECTRAL_WHITES: dict[str, str] = {
+    "sRGB": "D65",
+    "Rec.2020": "D65",
+    "ACEScg": "ACES",
+    "Display P3": "D65",
+}
+
+#: The one alias table of the working spaces: every name (normalised as
+#: :func:`~specsource.colourspace._colour.normalise_name` does) → canonical name.
 _WORKING_ALIASES = {
     "srgb": "sRGB",
     "linearsrgb": "sRGB",
@@ -342,6 +357,37 @@ def working_space(name: str, *, option: str = "--working-space") -> ColourSpace:
         valid = ", ".join(WORKING_SPACES)
         raise OptionError(option, f"unknown working space {name!r}; expected one of {valid}")
     return replace(_index()[normalise_name(WORKING_SPACES[canonical])], name=canonical)
+
+
+def resolve_colourspace(name: str) -> str:
+    """The canonical name of a working space with a spectral model.
+
+    Parameters
+    ----------
+    name
+        Any name :func:`working_space` accepts for ``"sRGB"`` (also ``"Rec.709"``),
+        ``"Rec.2020"``, ``"ACEScg"`` or ``"Display P3"`` (also ``"P3"``, ``"P3-D65"``);
+        case, spaces and punctuation are ignored.
+
+    Returns
+    -------
+    str
+        A key of :data:`SPECTRAL_WHITES`.
+
+    Raises
+    ------
+    OptionError
+        For any other name (option ``colourspace``); the message lists the valid ones.
+    """
+    canonical = _WORKING_ALIASES.get(normalise_name(str(name)))
+    if canonical in SPECTRAL_WHITES:
+        return canonical
+    valid = ", ".join(SPECTRAL_WHITES)
+    if canonical is None:
+        message = f"unknown working colour space {name!r}; expected one of {valid}"
+    else:
+        message = f"working space {name!r} has no spectral model; expected one of {valid}"
+    raise OptionError("colourspace", message)
 
 
 def custom_space(

@@ -479,7 +479,8 @@ def begin_request(
     OptionError
         For any invalid argument.
     """
-    from specsource.spectra._colorimetry import K_M_LM_PER_W, colorimetry, resolve_colourspace
+    from specsource.colourspace.spaces import resolve_colourspace
+    from specsource.spectra._colorimetry import K_M_LM_PER_W, colorimetry
 
     flat, shape, dt = prepare_rgb(rgb, mode, dtype)
     cs = resolve_colourspace(colourspace)

@@ -27,7 +27,6 @@ illuminant is extended with a constant, as colour-science extrapolates.
 
 from __future__ import annotations
 
-import re
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -37,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from specsource.colourspace.spaces import SPECTRAL_WHITES, resolve_colourspace, working_space
 from specsource.errors import OptionError
 
 if TYPE_CHECKING:
@@ -55,7 +55,6 @@ __all__ = [
     "import_colour",
     "interpolation_matrix",
     "quiet_colour",
-    "resolve_colourspace",
 ]
 
 #: Wavelengths (nm) of the colorimetric forward model and of every round trip.
@@ -75,33 +74,19 @@ K_M_LM_PER_W: float = 683.0
 _OBSERVER = "CIE 1931 2 Degree Standard Observer"
 _D_SERIES = {"D50", "D55", "D60", "D65", "D75"}
 
-#: The working spaces spectra can be upsampled from: canonical name →
-#: (colour-science colour space name, white illuminant).
-SPECTRAL_COLOURSPACES: dict[str, tuple[str, str]] = {
-    "sRGB": ("sRGB", "D65"),
-    "Rec.2020": ("ITU-R BT.2020", "D65"),
-    "ACEScg": ("ACEScg", "ACES"),
-    "Display P3": ("Display P3", "D65"),
-}
+def _spectral_colourspaces() -> dict[str, tuple[str, str]]:
+    out = {}
+    for name, white in SPECTRAL_WHITES.items():
+        colour_name = working_space(name).colour_name
+        assert colour_name is not None  # every working space is one of colour-science's
+        out[name] = (colour_name, white)
+    return out
 
-_ALIASES = {
-    "srgb": "sRGB",
-    "rec709": "sRGB",
-    "bt709": "sRGB",
-    "linearsrgb": "sRGB",
-    "linrec709": "sRGB",
-    "rec2020": "Rec.2020",
-    "bt2020": "Rec.2020",
-    "iturbt2020": "Rec.2020",
-    "linearrec2020": "Rec.2020",
-    "linrec2020": "Rec.2020",
-    "acescg": "ACEScg",
-    "ap1": "ACEScg",
-    "displayp3": "Display P3",
-    "p3": "Display P3",
-    "p3d65": "Display P3",
-    "linearp3d65": "Display P3",
-}
+
+#: The working spaces spectra can be upsampled from (those of
+#: :data:`specsource.colourspace.spaces.SPECTRAL_WHITES`): canonical name →
+#: (colour-science colour space name, white illuminant).
+SPECTRAL_COLOURSPACES: dict[str, tuple[str, str]] = _spectral_colourspaces()
 
 
 def import_colour() -> ModuleType:
@@ -139,37 +124,6 @@ def quiet_colour() -> Iterator[None]:
                 "ignore", message=message, category=colour.utilities.ColourRuntimeWarning
             )
         yield
-
-
-def resolve_colourspace(name: str) -> str:
-    """Return the canonical name of a working colour space.
-
-    Parameters
-    ----------
-    name
-        ``"sRGB"`` (also ``"Rec.709"``), ``"Rec.2020"``, ``"ACEScg"`` or
-        ``"Display P3"`` (also ``"P3"``, ``"P3-D65"``); case, dots, dashes and
-        spaces are ignored.
-
-    Returns
-    -------
-    str
-        A key of :data:`SPECTRAL_COLOURSPACES`.
-
-    Raises
-    ------
-    OptionError
-        For any other name; the message lists the valid ones.
-    """
-    if isinstance(name, str):
-        key = re.sub(r"[^a-z0-9]", "", name.lower())
-        if key in _ALIASES:
-            return _ALIASES[key]
-    raise OptionError(
-        "colourspace",
-        f"unknown working colour space {name!r}; expected one of "
-        f"{', '.join(SPECTRAL_COLOURSPACES)}",
-    )
 
 
 def interpolation_matrix(src_nm: np.ndarray, dst_nm: np.ndarray) -> np.ndarray:
@@ -357,7 +311,7 @@ def colorimetry(colourspace: str = "sRGB") -> Colorimetry:
     Parameters
     ----------
     colourspace
-        Any name :func:`resolve_colourspace` accepts.
+        Any name :func:`~specsource.colourspace.spaces.resolve_colourspace` accepts.
 
     Returns
     -------

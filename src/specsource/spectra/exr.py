@@ -108,7 +108,7 @@ def write_spectral_exr(
     import OpenEXR
 
     from specsource.spectra import upsample_coefficients
-    from specsource.spectra._colorimetry import colorimetry, resolve_colourspace
+    from specsource.spectra._colorimetry import colorimetry
 
     img = np.asarray(rgb)
     if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] == 0 or img.shape[1] == 0:
@@ -156,7 +156,7 @@ def write_spectral_exr(
     preview = np.asarray(img, np.float32)
     for i, c in enumerate("RGB"):
         channels[c] = np.ascontiguousarray(preview[:, :, i], dtype)
-    cm = colorimetry(resolve_colourspace(colourspace))
+    cm = colorimetry(colourspace)
     white = cm.white_xy
     header: dict[str, Any] = {
         "compression": getattr(OpenEXR, f"{compression.upper()}_COMPRESSION"),

@@ -60,6 +60,7 @@ from typing import Any
 import numpy as np
 
 from specsource.colourspace.colorimetry import delta_E_2000, xyz_to_lab
+from specsource.colourspace.spaces import resolve_colourspace
 from specsource.errors import OptionError
 from specsource.spectra._base import (
     Request,
@@ -291,8 +292,6 @@ class Jakob2019Table:
         if not np.allclose(scale, lightness_scale(size), atol=1e-6):
             raise OptionError("table", f"{path}: lightness scale is not smoothstep²")
         coeffs = to_dimensionless(values[size:].reshape(3, size, size, size, 3))
-        from specsource.spectra._colorimetry import resolve_colourspace
-
         return cls(
             kind="reflectance",
             colourspace=resolve_colourspace(colourspace),
