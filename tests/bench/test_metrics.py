@@ -16,7 +16,7 @@ from specsource.bench.metrics import (
     summary,
     xyz_to_lab,
 )
-from specsource.spectra._colorimetry import import_colour
+from specsource.colourspace._colour import import_colour
 
 # Sharma, Wu & Dalal (2005), Table 1: (L*a*b* 1, L*a*b* 2, ΔE00), including the hue-angle
 # and achromatic cases their data set was made to catch.

@@ -9,8 +9,8 @@ import pytest
 
 from specsource.bench import metrics, reference
 from specsource.bench.scene import GEOMETRY_OPTIONS
+from specsource.colourspace._colour import import_colour
 from specsource.config import Rgb3Options, build_config
-from specsource.spectra._colorimetry import import_colour
 
 
 def test_decode_srgb_is_iec_61966():

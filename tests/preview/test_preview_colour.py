@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from previewkit import read_png
 
+from specsource.colourspace._colour import import_colour
 from specsource.errors import SpecsourceError
 from specsource.preview.colour import (
     SRGB_FROM_XYZ,
     auto_exposure_ev,
     cmfs_at,
-    import_colour,
     srgb_encode,
     write_png,
     xyz_to_srgb8,

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from specsource.spectra._colorimetry import import_colour
+from specsource.colourspace._colour import import_colour
 
 
 @pytest.fixture(scope="session", autouse=True)

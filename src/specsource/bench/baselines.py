@@ -45,7 +45,7 @@ def import_floor() -> dict[str, Any]:
     import specsource.preview.renderer
     import specsource.source
     import specsource.spectra  # noqa: F401
-    from specsource.spectra._colorimetry import import_colour
+    from specsource.colourspace._colour import import_colour
 
     import_colour()
     return {"peak_mb": _peak_mb()}

@@ -76,7 +76,7 @@ def colorchecker_reflectances(wavelengths_nm: Any) -> np.ndarray:
         Within 380–780 nm (the measured range); values between the 5 nm samples are
         interpolated linearly.
     """
-    from specsource.spectra._colorimetry import import_colour
+    from specsource.colourspace._colour import import_colour
 
     colour = import_colour()
     wl = np.asarray(wavelengths_nm, np.float64)
@@ -92,7 +92,8 @@ def colorchecker_linear_srgb() -> np.ndarray:
     ``XYZ = Σ R·E·x̄ / Σ E·ȳ`` on the 5 nm grid 380–780 nm (CIE 1931 2°, CIE D65), then
     specsource's sRGB matrix (white = the integrated illuminant).
     """
-    from specsource.spectra._colorimetry import colorimetry, import_colour
+    from specsource.colourspace._colour import import_colour
+    from specsource.spectra._colorimetry import colorimetry
 
     colour = import_colour()
     wl = np.arange(380.0, 781.0, 5.0)
@@ -104,7 +105,7 @@ def colorchecker_linear_srgb() -> np.ndarray:
 
 def patch_names() -> list[str]:
     """The 30 patch names, row-major."""
-    from specsource.spectra._colorimetry import import_colour
+    from specsource.colourspace._colour import import_colour
 
     colour = import_colour()
     return [*colour.SDS_COLOURCHECKERS[COLORCHECKER].keys(), *SATURATED]

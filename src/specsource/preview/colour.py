@@ -16,9 +16,7 @@ from __future__ import annotations
 
 import math
 import os
-import warnings
 from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 
@@ -29,7 +27,6 @@ __all__ = [
     "SRGB_FROM_XYZ",
     "auto_exposure_ev",
     "cmfs_at",
-    "import_colour",
     "srgb_encode",
     "write_png",
     "xyz_to_srgb8",
@@ -48,16 +45,6 @@ SRGB_FROM_XYZ = np.array(
 )
 
 _AUTO_PERCENTILE = 99.0
-
-
-def import_colour() -> ModuleType:
-    """colour-science, without its "Matplotlib not available" notice."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings(
-            "ignore", message=r'.*"Matplotlib" related API features are not available'
-        )
-        import colour
-    return colour
 
 
 def cmfs_at(wavelength_nm: np.ndarray) -> np.ndarray:

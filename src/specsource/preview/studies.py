@@ -288,7 +288,7 @@ def singlet_metrics(result: Any, system: Any) -> dict[str, Any]:
 
 
 def _lab(xyz: np.ndarray, white_y: float) -> np.ndarray:
-    from specsource.preview.colour import import_colour
+    from specsource.colourspace._colour import import_colour
 
     colour = import_colour()
     white = colour.xy_to_XYZ(colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"])
@@ -298,7 +298,7 @@ def _lab(xyz: np.ndarray, white_y: float) -> np.ndarray:
 def _filter_metrics(
     images: dict[str, tuple[np.ndarray, np.ndarray]], reference: str
 ) -> dict[str, Any]:
-    from specsource.preview.colour import import_colour
+    from specsource.colourspace._colour import import_colour
 
     colour = import_colour()
     ref_f, ref_u = images[reference]

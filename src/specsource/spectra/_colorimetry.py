@@ -32,15 +32,13 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cache
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from specsource.colourspace._colour import import_colour
 from specsource.colourspace.spaces import SPECTRAL_WHITES, resolve_colourspace, working_space
 from specsource.errors import OptionError
-
-if TYPE_CHECKING:
-    from types import ModuleType
 
 __all__ = [
     "DEFAULT_WAVELENGTHS_NM",
@@ -52,7 +50,6 @@ __all__ = [
     "cmfs_at",
     "colorimetry",
     "illuminant_spd",
-    "import_colour",
     "interpolation_matrix",
     "quiet_colour",
 ]
@@ -87,22 +84,6 @@ def _spectral_colourspaces() -> dict[str, tuple[str, str]]:
 #: :data:`specsource.colourspace.spaces.SPECTRAL_WHITES`): canonical name →
 #: (colour-science colour space name, white illuminant).
 SPECTRAL_COLOURSPACES: dict[str, tuple[str, str]] = _spectral_colourspaces()
-
-
-def import_colour() -> ModuleType:
-    """Import colour-science, silencing only its "Matplotlib not available" notice.
-
-    Returns
-    -------
-    module
-        The ``colour`` package.
-    """
-    with warnings.catch_warnings():
-        warnings.filterwarnings(
-            "ignore", message=r'.*"Matplotlib" related API features are not available'
-        )
-        import colour
-    return colour
 
 
 #: colour-science runtime notices that are expected where we call it (spectral

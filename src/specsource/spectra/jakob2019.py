@@ -226,7 +226,7 @@ class Jakob2019Table:
         """This reflectance table as a ``colour.recovery.LUT3D_Jakob2019`` (via .coeff)."""
         import tempfile
 
-        from specsource.spectra._colorimetry import import_colour
+        from specsource.colourspace._colour import import_colour
 
         colour = import_colour()
         with tempfile.TemporaryDirectory() as d:

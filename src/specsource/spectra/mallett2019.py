@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from specsource.colourspace._colour import import_colour
 from specsource.spectra._base import BasisCoefficients, UpsampleReport, begin_request
-from specsource.spectra._colorimetry import import_colour
 
 __all__ = ["mallett2019_basis", "upsample_mallett2019"]
 

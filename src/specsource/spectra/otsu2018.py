@@ -34,9 +34,10 @@ from typing import Any
 
 import numpy as np
 
+from specsource.colourspace._colour import import_colour
 from specsource.errors import OptionError, SpecsourceWarning
 from specsource.spectra._base import BasisCoefficients, UpsampleReport, begin_request
-from specsource.spectra._colorimetry import import_colour, quiet_colour
+from specsource.spectra._colorimetry import quiet_colour
 
 __all__ = ["NEAR_BLACK_Y", "otsu2018_dataset", "otsu2018_select", "upsample_otsu2018"]
 

@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from specsource.colourspace._colour import import_colour
 from specsource.spectra._base import BasisCoefficients, UpsampleReport, begin_request
-from specsource.spectra._colorimetry import import_colour
 
 __all__ = ["SMITS1999_BASIS_NAMES", "smits1999_basis", "smits1999_weights", "upsample_smits1999"]
 
