@@ -10,16 +10,23 @@ never need to exist.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
+import numpy.typing as npt
 
+from specsource.colourspace.spaces import resolve_colourspace
 from specsource.errors import OptionError
 from specsource.spectra._colorimetry import (
     DEFAULT_WAVELENGTHS_NM,
+    K_M_LM_PER_W,
     WAVELENGTH_DOMAIN_NM,
+    Colorimetry,
+    colorimetry,
     illuminant_spd,
+    interpolation_matrix,
 )
 
 __all__ = [
@@ -31,6 +38,7 @@ __all__ = [
     "UpsampleReport",
     "begin_request",
     "check_wavelengths",
+    "native_range",
     "prepare_rgb",
 ]
 
@@ -237,6 +245,36 @@ class SpectralCoefficients(ABC):
     radiance_scale: float
     report: UpsampleReport = field(repr=False)
 
+    @classmethod
+    def from_request(cls, request: Request, report: UpsampleReport, **arrays: Any) -> Self:
+        """The model of a request: its method, space, mode, shape, dtype, illuminant, scale.
+
+        Parameters
+        ----------
+        request
+            What :func:`begin_request` validated.
+        report
+            What could not be done exactly.
+        **arrays
+            The per-pixel data of the subclass (``weights=...``, ``coefficients=...``).
+
+        Returns
+        -------
+        SpectralCoefficients
+            Of the subclass it is called on.
+        """
+        return cls(
+            method=request.method,
+            colourspace=request.colorimetry.name,
+            mode=request.mode,
+            pixel_shape=request.pixel_shape,
+            dtype=request.dtype,
+            illuminant=request.illuminant,
+            radiance_scale=request.radiance_scale,
+            report=report,
+            **arrays,
+        )
+
     def __len__(self) -> int:
         return int(np.prod(self.pixel_shape, dtype=np.int64))
 
@@ -374,8 +412,6 @@ class BasisCoefficients(SpectralCoefficients):
         return n + (0 if self.cluster is None else self.cluster.nbytes)
 
     def _basis_at(self, wl: np.ndarray) -> np.ndarray:
-        from specsource.spectra._colorimetry import interpolation_matrix
-
         P = interpolation_matrix(self.basis_wavelengths_nm, wl)  # (m, q)
         return np.einsum("ckq,mq->ckm", self.basis, P)
 
@@ -408,6 +444,44 @@ class BasisCoefficients(SpectralCoefficients):
         return np.einsum("nk,nk->n", self.weights[idx], vals).astype(self.dtype)
 
 
+def native_range(
+    weights: np.ndarray, basis: np.ndarray, cluster: np.ndarray | None = None, chunk: int = 1 << 14
+) -> tuple[int, float | None, float | None]:
+    """How far spectra ``weights @ basis`` leave [0, 1] on the basis samples.
+
+    Parameters
+    ----------
+    weights : (n, K) ndarray
+        Per-pixel weights.
+    basis : (C, K, q) ndarray
+        Basis spectra, as :class:`BasisCoefficients` holds them.
+    cluster : (n,) int ndarray, optional
+        Which basis set each pixel uses (``None``: set 0).
+    chunk
+        Pixels per block (bounds the memory of the (chunk, q) spectra).
+
+    Returns
+    -------
+    n_out : int
+        Pixels whose spectrum is below 0 or above 1 somewhere.
+    lo, hi : float or None
+        The smallest and largest value of all spectra (``None`` without pixels).
+    """
+    n = len(weights)
+    if n == 0:
+        return 0, None, None
+    count, lo, hi = 0, np.inf, -np.inf
+    for s in range(0, n, chunk):
+        sl = slice(s, s + chunk)
+        if cluster is None:
+            native = weights[sl] @ basis[0]
+        else:
+            native = np.einsum("nk,nkq->nq", weights[sl], basis[cluster[sl]])
+        count += int(np.sum((native.min(-1) < 0) | (native.max(-1) > 1)))
+        lo, hi = min(lo, float(native.min())), max(hi, float(native.max()))
+    return count, lo, hi
+
+
 @dataclass(frozen=True, eq=False)
 class Request:
     """The validated common arguments of one upsampling call.
@@ -437,28 +511,38 @@ class Request:
     rgb: np.ndarray
     pixel_shape: tuple[int, ...]
     dtype: np.dtype
-    colorimetry: Any
+    colorimetry: Colorimetry
     mode: str
     illuminant: str | None
     radiance_scale: float
 
+    def report(self, **fields: Any) -> UpsampleReport:
+        """The report of this request: method, colour space, mode and pixel count, and ``fields``."""
+        return UpsampleReport(
+            method=self.method,
+            colourspace=self.colorimetry.name,
+            mode=self.mode,
+            n_pixels=len(self.rgb),
+            **fields,
+        )
+
 
 def begin_request(
-    method: str,
-    rgb: Any,
+    method: UpsampleMethod,
+    rgb: npt.ArrayLike,
     colourspace: str,
     mode: str,
     illuminant: str | None,
     white_luminance_cd_m2: float | None,
-    dtype: Any,
-    colourspaces: tuple[str, ...] | None = None,
+    dtype: npt.DTypeLike,
 ) -> Request:
     """Validate the arguments every method takes (see :func:`prepare_rgb`).
 
     Parameters
     ----------
     method
-        Registry name (for messages).
+        The method's registry entry (its name for messages, the colour spaces it
+        supports).
     rgb, mode, dtype
         As :func:`prepare_rgb`.
     colourspace
@@ -467,8 +551,6 @@ def begin_request(
         Reflectance mode only: scene illuminant name, or ``None``.
     white_luminance_cd_m2
         Positive luminance of the white (cd/m²), or ``None`` for relative units.
-    colourspaces
-        The canonical spaces the method supports (``None``: all).
 
     Returns
     -------
@@ -479,15 +561,12 @@ def begin_request(
     OptionError
         For any invalid argument.
     """
-    from specsource.colourspace.spaces import resolve_colourspace
-    from specsource.spectra._colorimetry import K_M_LM_PER_W, colorimetry
-
     flat, shape, dt = prepare_rgb(rgb, mode, dtype)
     cs = resolve_colourspace(colourspace)
-    if colourspaces is not None and cs not in colourspaces:
+    if cs not in method.colourspaces:
         raise OptionError(
             "colourspace",
-            f"{method} is defined for {', '.join(colourspaces)} only, not {cs}",
+            f"{method.name} is defined for {', '.join(method.colourspaces)} only, not {cs}",
         )
     cm = colorimetry(cs)
     if mode == "emission":
@@ -522,7 +601,7 @@ def begin_request(
             )
         scale = float(y) / K_M_LM_PER_W
     return Request(
-        method=method,
+        method=method.name,
         rgb=flat,
         pixel_shape=tuple(shape),
         dtype=dt,
@@ -555,7 +634,7 @@ class UpsampleMethod:
     """
 
     name: str
-    function: Any
+    function: Callable[..., SpectralCoefficients]
     options: tuple[str, ...]
     modes: tuple[str, ...]
     colourspaces: tuple[str, ...]

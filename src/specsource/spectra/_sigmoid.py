@@ -13,9 +13,11 @@ refinement step of the lookup.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.colourspace.colorimetry import LAB_MATRIX, lab_f_derivative, xyz_to_lab
 from specsource.spectra._colorimetry import Colorimetry
@@ -38,19 +40,51 @@ LAMBDA_MAX_NM = 780.0
 _SPAN = LAMBDA_MAX_NM - LAMBDA_MIN_NM
 
 
-def sigmoid(x: np.ndarray) -> np.ndarray:
-    """``½ + x / (2 √(1 + x²))``, in (0, 1) for every finite x."""
-    return 0.5 + 0.5 * x / np.sqrt(1.0 + x * x)
+def sigmoid(x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``½ + x / (2 √(1 + x²))``, in (0, 1) for every finite x.
+
+    Parameters
+    ----------
+    x : ndarray
+        The polynomial's values.
+    out : ndarray, optional
+        Where to write the result (may be ``x``); default a new array.
+
+    Returns
+    -------
+    ndarray
+        ``out``, of the shape and dtype of ``x``.
+    """
+    s = np.multiply(x, x)
+    s += 1.0
+    np.sqrt(s, out=s)
+    out = s if out is None else out
+    np.divide(x, s, out=out)
+    out *= 0.5
+    out += 0.5
+    return out
 
 
-def _t(wavelengths_nm: np.ndarray) -> np.ndarray:
-    return (np.asarray(wavelengths_nm, float) - LAMBDA_MIN_NM) / _SPAN
+def quadratic(
+    c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, t: np.ndarray, out: np.ndarray | None = None
+) -> np.ndarray:
+    """``x = (c₀ t + c₁) t + c₂``, broadcast, into ``out`` (default a new array)."""
+    out = np.multiply(c0, t, out=out)
+    out += c1
+    out *= t
+    out += c2
+    return out
+
+
+def normalised_wavelength(wavelengths_nm: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """``t = (λ − 360 nm) / (780 nm − 360 nm)``, the polynomial's variable."""
+    return (np.asarray(wavelengths_nm, np.float64) - LAMBDA_MIN_NM) / _SPAN
 
 
 def sigmoid_spectra(
-    coefficients: np.ndarray,
-    wavelengths_nm: np.ndarray,
-    dtype: np.dtype | type = np.float64,
+    coefficients: npt.ArrayLike,
+    wavelengths_nm: npt.ArrayLike,
+    dtype: npt.DTypeLike = np.float64,
 ) -> np.ndarray:
     """Evaluate sigmoid spectra on a wavelength grid.
 
@@ -69,18 +103,9 @@ def sigmoid_spectra(
         Values in (0, 1).
     """
     c = np.asarray(coefficients, dtype)
-    t = _t(wavelengths_nm).astype(dtype)
-    x = c[:, 0:1] * t
-    x += c[:, 1:2]
-    x *= t
-    x += c[:, 2:3]
-    tmp = np.multiply(x, x)
-    tmp += 1.0
-    np.sqrt(tmp, out=tmp)
-    np.divide(x, tmp, out=x)
-    x *= 0.5
-    x += 0.5
-    return x
+    t = normalised_wavelength(wavelengths_nm).astype(dtype)
+    x = quadratic(c[:, 0:1], c[:, 1:2], c[:, 2:3], t)
+    return sigmoid(x, out=x)
 
 
 def to_dimensional(c: np.ndarray) -> np.ndarray:
@@ -155,14 +180,14 @@ class ForwardModel:
             if wl[-1] != wl1[-1]:
                 raise ValueError(f"step_nm={step_nm} does not divide {wl1[0]}–{wl1[-1]} nm")
             W = _catmull_rom_matrix(wl, wl1).T @ cm.weights
-        t = _t(wl)
+        t = normalised_wavelength(wl)
         T = np.stack([t * t, t, np.ones_like(t)])
         TW = (T[:, :, None] * W[None, :, :]).transpose(1, 0, 2).reshape(len(wl), 9)
         return cls(T=T, W=W, TW=TW, white=np.array(cm.white_XYZ))
 
     def xyz(self, c: np.ndarray) -> np.ndarray:
         """XYZ of the sigmoid spectra of coefficients ``c`` (n, 3)."""
-        return _spectra(c @ self.T) @ self.W
+        return sigmoid(c @ self.T) @ self.W
 
     def lab(self, XYZ: np.ndarray) -> np.ndarray:
         """CIELAB relative to :attr:`white`."""
@@ -190,16 +215,6 @@ def _catmull_rom_matrix(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     for k in range(4):
         np.add.at(P, (rows, np.clip(j - 1 + k, 0, n - 1)), w[:, k])
     return P
-
-
-def _spectra(x: np.ndarray) -> np.ndarray:
-    s = np.multiply(x, x)
-    s += 1.0
-    np.sqrt(s, out=s)
-    np.divide(x, s, out=s)
-    s *= 0.5
-    s += 0.5
-    return s
 
 
 def _solve3(J: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -269,23 +284,33 @@ def gauss_newton(
     n = len(c)
     tol = np.broadcast_to(np.asarray(tolerance, float), (n,))
     err = np.empty(n)
-    slices = [slice(s, min(n, s + chunk)) for s in range(0, n, chunk)]
 
     def work(sl: slice) -> None:
         c[sl], err[sl] = _gn_chunk(
             lab_target[sl], c[sl], model, iterations, tol[sl], c_max, halvings
         )
 
+    _for_chunks(n, chunk, work)
+    return c, err
+
+
+def _for_chunks(n: int, chunk: int, work: Callable[[slice], None]) -> None:
+    """Call ``work`` on consecutive slices of ``chunk`` of ``n`` items, on threads if several.
+
+    NumPy releases the GIL in its loops, so threads share the cores (at most 8, those
+    this process may run on); the slices are disjoint, so the results do not depend on
+    the number of threads.
+    """
+    slices = [slice(s, min(n, s + chunk)) for s in range(0, n, chunk)]
     workers = min(len(slices), _workers())
     if workers <= 1:
         for sl in slices:
             work(sl)
-    else:  # numpy releases the GIL in its loops: threads share the cores
-        from concurrent.futures import ThreadPoolExecutor
+        return
+    from concurrent.futures import ThreadPoolExecutor
 
-        with ThreadPoolExecutor(workers) as pool:
-            list(pool.map(work, slices))
-    return c, err
+    with ThreadPoolExecutor(workers) as pool:
+        list(pool.map(work, slices))
 
 
 def _workers() -> int:
@@ -301,7 +326,7 @@ def _workers() -> int:
 def _gn_chunk(lab_t, c, model, iterations, tol, c_max, halvings):
     T, W, TW, white = model.T, model.W, model.TW, model.white
     x = c @ T
-    XYZ = _spectra(x) @ W
+    XYZ = sigmoid(x) @ W
     res = xyz_to_lab(XYZ, white) - lab_t
     r2 = np.einsum("ni,ni->n", res, res)
     active = r2 > tol * tol
@@ -328,13 +353,9 @@ def _gn_chunk(lab_t, c, model, iterations, tol, c_max, halvings):
         accepted = np.zeros(idx.size, bool)
         for _h in range(halvings + 1):
             t_idx = np.flatnonzero(todo)
-            cn = ca[t_idx] - alpha[t_idx, None] * step[t_idx]
-            m = np.max(np.abs(cn), -1)
-            over = m > c_max
-            if over.any():
-                cn[over] *= (c_max / m[over])[:, None]
+            cn = _clamp(ca[t_idx] - alpha[t_idx, None] * step[t_idx], c_max)
             xn = cn @ T
-            XYZn = _spectra(xn) @ W
+            XYZn = sigmoid(xn) @ W
             resn = xyz_to_lab(XYZn, white) - lab_t[idx[t_idx]]
             r2n = np.einsum("ni,ni->n", resn, resn)
             good = r2n < r2a[t_idx]
@@ -392,22 +413,12 @@ def refine(
     (n, 3) ndarray
     """
     out = np.array(c, float, copy=True)
-    n = len(out)
-    slices = [slice(s, min(n, s + chunk)) for s in range(0, n, chunk)]
 
     def work(sl: slice) -> None:
         for _ in range(steps):
             out[sl] = _refine_block(lab_target[sl], out[sl], model, c_max)
 
-    workers = min(len(slices), _workers())
-    if workers <= 1:
-        for sl in slices:
-            work(sl)
-    else:
-        from concurrent.futures import ThreadPoolExecutor
-
-        with ThreadPoolExecutor(workers) as pool:
-            list(pool.map(work, slices))
+    _for_chunks(len(out), chunk, work)
     return out
 
 

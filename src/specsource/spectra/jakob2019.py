@@ -63,19 +63,24 @@ from specsource.colourspace.colorimetry import delta_E_2000, xyz_to_lab
 from specsource.colourspace.spaces import resolve_colourspace
 from specsource.errors import OptionError
 from specsource.spectra._base import (
+    MODES,
     Request,
     SpectralCoefficients,
+    UpsampleMethod,
     UpsampleReport,
     begin_request,
 )
 from specsource.spectra._cache import cache_dir, input_key, load_npz, save_npz
-from specsource.spectra._colorimetry import Colorimetry, colorimetry
+from specsource.spectra._colorimetry import SPECTRAL_COLOURSPACES, Colorimetry, colorimetry
 from specsource.spectra._sigmoid import (
     LAMBDA_MAX_NM,
     LAMBDA_MIN_NM,
     ForwardModel,
     gauss_newton,
     grey_coefficients,
+    normalised_wavelength,
+    quadratic,
+    sigmoid,
     to_dimensional,
     to_dimensionless,
 )
@@ -85,6 +90,7 @@ __all__ = [
     "DEFAULT_EMISSION_TABLE_SIZE",
     "DEFAULT_TABLE_SIZE",
     "EMISSION_MAX",
+    "JAKOB2019",
     "Jakob2019Table",
     "SigmoidCoefficients",
     "build_jakob2019_table",
@@ -634,35 +640,21 @@ class SigmoidCoefficients(SpectralCoefficients):
         return int(self.coefficients.nbytes + self.scale.nbytes)
 
     def _prepare(self, wavelengths_nm: np.ndarray, factor: np.ndarray | None) -> Any:
-        t = (np.asarray(wavelengths_nm, float) - LAMBDA_MIN_NM) / (LAMBDA_MAX_NM - LAMBDA_MIN_NM)
-        return t.astype(self.dtype), factor
+        return normalised_wavelength(wavelengths_nm).astype(self.dtype), factor
 
     def _fill(self, ctx: Any, rows: slice | np.ndarray, out: np.ndarray) -> None:
         t, factor = ctx
         c = self.coefficients[rows]
-        x = out
-        np.multiply(c[:, 0:1], t, out=x)
-        x += c[:, 1:2]
-        x *= t
-        x += c[:, 2:3]
-        tmp = np.multiply(x, x)
-        tmp += 1.0
-        np.sqrt(tmp, out=tmp)
-        np.divide(x, tmp, out=x)
-        x *= 0.5
-        x += 0.5
-        x *= self.scale[rows][:, None]
+        sigmoid(quadratic(c[:, 0:1], c[:, 1:2], c[:, 2:3], t, out=out), out=out)
+        out *= self.scale[rows][:, None]
         if factor is not None:
-            x *= factor
+            out *= factor
 
     def _base_pairs(self, wavelengths_nm: np.ndarray, idx: np.ndarray) -> np.ndarray:
         dt = self.dtype
-        t = (
-            (np.asarray(wavelengths_nm, float) - LAMBDA_MIN_NM) / (LAMBDA_MAX_NM - LAMBDA_MIN_NM)
-        ).astype(dt)
+        t = normalised_wavelength(wavelengths_nm).astype(dt)
         c = self.coefficients[idx].astype(dt, copy=False)
-        x = (c[:, 0] * t + c[:, 1]) * t + c[:, 2]
-        s = 0.5 + 0.5 * x / np.sqrt(1.0 + x * x)
+        s = sigmoid(quadratic(c[:, 0], c[:, 1], c[:, 2], t))
         return (s * self.scale[idx].astype(dt, copy=False)).astype(dt, copy=False)
 
 
@@ -745,9 +737,7 @@ def upsample_jakob2019(
     -------
     SigmoidCoefficients
     """
-    req = begin_request(
-        "jakob2019", rgb, colourspace, mode, illuminant, white_luminance_cd_m2, dtype
-    )
+    req = begin_request(JAKOB2019, rgb, colourspace, mode, illuminant, white_luminance_cd_m2, dtype)
     if (
         isinstance(refine, bool)
         or not isinstance(refine, (int, np.integer))
@@ -799,18 +789,29 @@ def upsample_jakob2019(
         float(delta_E_threshold),
         [t for t in (slice_table, cube_table) if t is not None],
     )
-    return SigmoidCoefficients(
-        method="jakob2019",
-        colourspace=cs,
-        mode=req.mode,
-        pixel_shape=req.pixel_shape,
-        dtype=req.dtype,
-        illuminant=req.illuminant,
-        radiance_scale=req.radiance_scale,
-        report=report,
-        coefficients=coeffs.astype(req.dtype),
-        scale=scale.astype(req.dtype),
+    return SigmoidCoefficients.from_request(
+        req, report, coefficients=coeffs.astype(req.dtype), scale=scale.astype(req.dtype)
     )
+
+
+#: The registry entry of :func:`upsample_jakob2019`.
+JAKOB2019 = UpsampleMethod(
+    name="jakob2019",
+    function=upsample_jakob2019,
+    options=(
+        "refine",
+        "table_size",
+        "slice_size",
+        "refine_step_nm",
+        "dark",
+        "check_gamut",
+        "delta_E_threshold",
+        "table",
+    ),
+    modes=MODES,
+    colourspaces=tuple(SPECTRAL_COLOURSPACES),
+    summary="Jakob & Hanika 2019 sigmoid table: smooth, bounded, scale-exact emission",
+)
 
 
 _CHUNK = 1 << 16
@@ -867,17 +868,9 @@ def _report(
     threshold: float,
     tables: list[Jakob2019Table],
 ) -> UpsampleReport:
-    n = len(coeffs)
-    base = {
-        "method": "jakob2019",
-        "colourspace": req.colorimetry.name,
-        "mode": req.mode,
-        "n_pixels": n,
-    }
     worst_node = max(t.worst_residual for t in tables) if tables else 0.0
     if not check:
-        return UpsampleReport(
-            **base,
+        return req.report(
             delta_E_threshold=threshold,
             notes=(f"gamut not checked; worst table node ΔE76 {worst_node:.2g}",),
         )
@@ -912,8 +905,7 @@ def _report(
     note = "ΔE00 against the 1 nm reference (screened with a 5 nm quadrature)"
     if req.mode == "emission":
         note += ", after normalising to Y = 1"
-    return UpsampleReport(
-        **base,
+    return req.report(
         n_unreachable=count,
         worst_delta_E=worst,
         delta_E_threshold=threshold,

@@ -22,14 +22,14 @@ sRGB Reflectance", EGSR 2019 (DL-only/Industry Track).
 from __future__ import annotations
 
 from functools import cache
-from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.colourspace._colour import import_colour
-from specsource.spectra._base import BasisCoefficients, UpsampleReport, begin_request
+from specsource.spectra._base import MODES, BasisCoefficients, UpsampleMethod, begin_request
 
-__all__ = ["mallett2019_basis", "upsample_mallett2019"]
+__all__ = ["MALLETT2019", "mallett2019_basis", "upsample_mallett2019"]
 
 
 @cache
@@ -53,13 +53,13 @@ def mallett2019_basis() -> tuple[np.ndarray, np.ndarray]:
 
 
 def upsample_mallett2019(
-    rgb: Any,
+    rgb: npt.ArrayLike,
     *,
     colourspace: str = "sRGB",
     mode: str = "emission",
     illuminant: str | None = None,
     white_luminance_cd_m2: float | None = None,
-    dtype: Any = None,
+    dtype: npt.DTypeLike = None,
 ) -> BasisCoefficients:
     """Upsample linear sRGB with the Mallett & Yuksel (2019) basis.
 
@@ -89,33 +89,27 @@ def upsample_mallett2019(
         For a colour space other than sRGB, and for any invalid argument.
     """
     req = begin_request(
-        "mallett2019",
-        rgb,
-        colourspace,
-        mode,
-        illuminant,
-        white_luminance_cd_m2,
-        dtype,
-        colourspaces=("sRGB",),
+        MALLETT2019, rgb, colourspace, mode, illuminant, white_luminance_cd_m2, dtype
     )
     wl, basis = mallett2019_basis()
-    report = UpsampleReport(
-        method="mallett2019",
-        colourspace=req.colorimetry.name,
-        mode=req.mode,
-        n_pixels=len(req.rgb),
-        notes=("linear: exact round trip; reflectance within [0, 1] by construction",),
+    report = req.report(
+        notes=("linear: exact round trip; reflectance within [0, 1] by construction",)
     )
-    return BasisCoefficients(
-        method="mallett2019",
-        colourspace=req.colorimetry.name,
-        mode=req.mode,
-        pixel_shape=req.pixel_shape,
-        dtype=req.dtype,
-        illuminant=req.illuminant,
-        radiance_scale=req.radiance_scale,
-        report=report,
+    return BasisCoefficients.from_request(
+        req,
+        report,
         weights=req.rgb.astype(req.dtype),
         basis=basis[None],
         basis_wavelengths_nm=wl,
     )
+
+
+#: The registry entry of :func:`upsample_mallett2019`.
+MALLETT2019 = UpsampleMethod(
+    name="mallett2019",
+    function=upsample_mallett2019,
+    options=(),
+    modes=MODES,
+    colourspaces=("sRGB",),
+    summary="Mallett & Yuksel 2019 linear basis: exact, fastest, blocky; sRGB only",
+)

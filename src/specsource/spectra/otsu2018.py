@@ -30,16 +30,22 @@ from __future__ import annotations
 
 import warnings
 from functools import cache
-from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.colourspace._colour import import_colour
 from specsource.errors import OptionError, SpecsourceWarning
-from specsource.spectra._base import BasisCoefficients, UpsampleReport, begin_request
+from specsource.spectra._base import BasisCoefficients, UpsampleMethod, begin_request, native_range
 from specsource.spectra._colorimetry import quiet_colour
 
-__all__ = ["NEAR_BLACK_Y", "otsu2018_dataset", "otsu2018_select", "upsample_otsu2018"]
+__all__ = [
+    "NEAR_BLACK_Y",
+    "OTSU2018",
+    "otsu2018_dataset",
+    "otsu2018_select",
+    "upsample_otsu2018",
+]
 
 #: Luminance (Y of white = 1) below which a pixel is "near black" for this method.
 NEAR_BLACK_Y = 1e-3
@@ -128,13 +134,13 @@ def otsu2018_select(xy: np.ndarray, selector: np.ndarray) -> np.ndarray:
 
 
 def upsample_otsu2018(
-    rgb: Any,
+    rgb: npt.ArrayLike,
     *,
     colourspace: str = "sRGB",
     mode: str = "reflectance",
     illuminant: str | None = None,
     white_luminance_cd_m2: float | None = None,
-    dtype: Any = None,
+    dtype: npt.DTypeLike = None,
     near_black_Y: float = NEAR_BLACK_Y,
 ) -> BasisCoefficients:
     """Upsample linear RGB with Otsu et al. (2018), unclipped.
@@ -176,16 +182,7 @@ def upsample_otsu2018(
         )
     if not (np.isfinite(near_black_Y) and near_black_Y >= 0):
         raise OptionError("near_black_Y", f"{near_black_Y!r}; expected a luminance ≥ 0")
-    req = begin_request(
-        "otsu2018",
-        rgb,
-        colourspace,
-        mode,
-        illuminant,
-        white_luminance_cd_m2,
-        dtype,
-        colourspaces=("sRGB", "Rec.2020", "Display P3"),
-    )
+    req = begin_request(OTSU2018, rgb, colourspace, mode, illuminant, white_luminance_cd_m2, dtype)
     d = otsu2018_dataset()
     XYZ = req.rgb @ req.colorimetry.rgb_to_xyz.T
     total = XYZ.sum(-1)
@@ -207,36 +204,30 @@ def upsample_otsu2018(
             SpecsourceWarning,
             stacklevel=2,
         )
-    n_out, lo, hi = 0, None, None
-    if len(w):
-        lo, hi = np.inf, -np.inf
-        for s in range(0, len(w), 1 << 14):
-            sl = slice(s, s + (1 << 14))
-            native = np.einsum("nk,nkq->nq", weights[sl], basis[cl[sl]])
-            n_out += int(np.sum((native.min(-1) < 0) | (native.max(-1) > 1)))
-            lo, hi = min(lo, float(native.min())), max(hi, float(native.max()))
-    report = UpsampleReport(
-        method="otsu2018",
-        colourspace=req.colorimetry.name,
-        mode=req.mode,
-        n_pixels=len(w),
+    n_out, lo, hi = native_range(weights, basis, cl)
+    report = req.report(
         n_out_of_range=n_out,
         min_value=lo,
         max_value=hi,
         n_near_black=n_near,
         notes=("unclipped: exact metamer at colour's 10 nm integration; out-of-range counted",),
     )
-    return BasisCoefficients(
-        method="otsu2018",
-        colourspace=req.colorimetry.name,
-        mode=req.mode,
-        pixel_shape=req.pixel_shape,
-        dtype=req.dtype,
-        illuminant=req.illuminant,
-        radiance_scale=req.radiance_scale,
-        report=report,
+    return BasisCoefficients.from_request(
+        req,
+        report,
         weights=weights.astype(req.dtype),
         basis=basis,
         basis_wavelengths_nm=d["wavelengths_nm"],
         cluster=cl.astype(np.int8),
     )
+
+
+#: The registry entry of :func:`upsample_otsu2018`.
+OTSU2018 = UpsampleMethod(
+    name="otsu2018",
+    function=upsample_otsu2018,
+    options=("near_black_Y",),
+    modes=("reflectance",),
+    colourspaces=("sRGB", "Rec.2020", "Display P3"),
+    summary="Otsu et al. 2018 data-driven PCA: natural reflectances, unbounded",
+)

@@ -17,14 +17,26 @@ Graphics Tools 4(4), 1999.
 from __future__ import annotations
 
 from functools import cache
-from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.colourspace._colour import import_colour
-from specsource.spectra._base import BasisCoefficients, UpsampleReport, begin_request
+from specsource.spectra._base import (
+    MODES,
+    BasisCoefficients,
+    UpsampleMethod,
+    begin_request,
+    native_range,
+)
 
-__all__ = ["SMITS1999_BASIS_NAMES", "smits1999_basis", "smits1999_weights", "upsample_smits1999"]
+__all__ = [
+    "SMITS1999",
+    "SMITS1999_BASIS_NAMES",
+    "smits1999_basis",
+    "smits1999_weights",
+    "upsample_smits1999",
+]
 
 #: Order of the basis spectra (and of the weights).
 SMITS1999_BASIS_NAMES = ("white", "cyan", "magenta", "yellow", "red", "green", "blue")
@@ -68,44 +80,29 @@ def smits1999_weights(rgb: np.ndarray) -> np.ndarray:
     r_min = (R <= G) & (R <= B)
     g_min = ~r_min & (G <= R) & (G <= B)
     b_min = ~r_min & ~g_min
-    # red smallest: white R, cyan, then blue or green
-    m = r_min
-    w[m, 0] = R[m]
-    gb = m & (G <= B)
-    w[gb, 1] = G[gb] - R[gb]
-    w[gb, 6] = B[gb] - G[gb]
-    bg = m & ~(G <= B)
-    w[bg, 1] = B[bg] - R[bg]
-    w[bg, 5] = G[bg] - B[bg]
-    # green smallest: white G, magenta, then blue or red
-    m = g_min
-    w[m, 0] = G[m]
-    rb = m & (R <= B)
-    w[rb, 2] = R[rb] - G[rb]
-    w[rb, 6] = B[rb] - R[rb]
-    br = m & ~(R <= B)
-    w[br, 2] = B[br] - G[br]
-    w[br, 4] = R[br] - B[br]
-    # blue smallest: white B, yellow, then green or red
-    m = b_min
-    w[m, 0] = B[m]
-    rg = m & (R <= G)
-    w[rg, 3] = R[rg] - B[rg]
-    w[rg, 5] = G[rg] - R[rg]
-    gr = m & ~(R <= G)
-    w[gr, 3] = G[gr] - B[gr]
-    w[gr, 4] = R[gr] - G[gr]
+    # channel k smallest (ties to the first): white is that channel, then the secondary
+    # opposite to it (cyan, magenta, yellow: weight 1 + k) up to the middle channel, then
+    # the primary of the largest (red, green, blue: weight 4 + channel)
+    for k, (p, q), m in ((0, (1, 2), r_min), (1, (0, 2), g_min), (2, (0, 1), b_min)):
+        low, a, b = rgb[:, k], rgb[:, p], rgb[:, q]
+        w[m, 0] = low[m]
+        ab = m & (a <= b)
+        w[ab, 1 + k] = a[ab] - low[ab]
+        w[ab, 4 + q] = b[ab] - a[ab]
+        ba = m & ~(a <= b)
+        w[ba, 1 + k] = b[ba] - low[ba]
+        w[ba, 4 + p] = a[ba] - b[ba]
     return w
 
 
 def upsample_smits1999(
-    rgb: Any,
+    rgb: npt.ArrayLike,
     *,
     colourspace: str = "sRGB",
     mode: str = "emission",
     illuminant: str | None = None,
     white_luminance_cd_m2: float | None = None,
-    dtype: Any = None,
+    dtype: npt.DTypeLike = None,
 ) -> BasisCoefficients:
     """Upsample linear sRGB with Smits' (1999) decomposition.
 
@@ -129,43 +126,33 @@ def upsample_smits1999(
     BasisCoefficients
         Seven weights per pixel (at most three non-zero).
     """
-    req = begin_request(
-        "smits1999",
-        rgb,
-        colourspace,
-        mode,
-        illuminant,
-        white_luminance_cd_m2,
-        dtype,
-        colourspaces=("sRGB",),
-    )
+    req = begin_request(SMITS1999, rgb, colourspace, mode, illuminant, white_luminance_cd_m2, dtype)
     wl, basis = smits1999_basis()
     weights = smits1999_weights(req.rgb)
     n_out, lo, hi = 0, None, None
-    if req.mode == "reflectance" and len(weights):
-        native = weights @ basis
-        n_out = int(np.sum((native.min(-1) < 0) | (native.max(-1) > 1)))
-        lo, hi = float(native.min()), float(native.max())
-    report = UpsampleReport(
-        method="smits1999",
-        colourspace=req.colorimetry.name,
-        mode=req.mode,
-        n_pixels=len(req.rgb),
+    if req.mode == "reflectance":
+        n_out, lo, hi = native_range(weights, basis[None])
+    report = req.report(
         n_out_of_range=n_out,
         min_value=lo,
         max_value=hi,
         notes=("approximate (not a round trip); basis values up to 1.0149",),
     )
-    return BasisCoefficients(
-        method="smits1999",
-        colourspace=req.colorimetry.name,
-        mode=req.mode,
-        pixel_shape=req.pixel_shape,
-        dtype=req.dtype,
-        illuminant=req.illuminant,
-        radiance_scale=req.radiance_scale,
-        report=report,
+    return BasisCoefficients.from_request(
+        req,
+        report,
         weights=weights.astype(req.dtype),
         basis=basis[None],
         basis_wavelengths_nm=wl,
     )
+
+
+#: The registry entry of :func:`upsample_smits1999`.
+SMITS1999 = UpsampleMethod(
+    name="smits1999",
+    function=upsample_smits1999,
+    options=(),
+    modes=MODES,
+    colourspaces=("sRGB",),
+    summary="Smits 1999 piecewise-constant basis: legacy, approximate",
+)
