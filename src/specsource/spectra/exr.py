@@ -107,8 +107,8 @@ def write_spectral_exr(
     """
     import OpenEXR
 
-    from specsource.spectra import upsample_coefficients
     from specsource.spectra._colorimetry import colorimetry
+    from specsource.spectra.upsampling import upsample_coefficients
 
     img = np.asarray(rgb)
     if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] == 0 or img.shape[1] == 0:

@@ -169,7 +169,7 @@ def plot_pixel_spectra(
     """
     import OpenImageIO as oiio
 
-    from specsource.spectra import UPSAMPLE_METHODS, upsample_coefficients
+    from specsource.spectra.upsampling import UPSAMPLE_METHODS, upsample_coefficients
 
     img = np.asarray(rgb, float)
     if img.ndim != 3 or img.shape[2] != 3:
