@@ -4,8 +4,9 @@ The directory is ``$SPECSOURCE_CACHE_DIR`` when set, else the platform's user
 cache directory (``$XDG_CACHE_HOME/specsource`` or ``~/.cache/specsource`` on
 Linux, ``~/Library/Caches/specsource`` on macOS,
 ``%LOCALAPPDATA%\\specsource\\Cache`` on Windows).  Files are written to a
-temporary name and renamed, so concurrent builders never see half a file; a
-file whose stored key does not match its name's inputs is ignored.
+temporary name and renamed (:func:`atomic_file`, which the spectral EXR and the
+plot use too), so concurrent builders never see half a file; a file whose stored
+key does not match its name's inputs is ignored.
 """
 
 from __future__ import annotations
@@ -16,12 +17,14 @@ import os
 import sys
 import tempfile
 import zipfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["cache_dir", "input_key", "load_npz", "save_npz"]
+__all__ = ["atomic_file", "cache_dir", "input_key", "load_npz", "save_npz"]
 
 #: Environment variable that overrides the cache directory.
 CACHE_ENV = "SPECSOURCE_CACHE_DIR"
@@ -78,6 +81,35 @@ def input_key(inputs: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+@contextmanager
+def atomic_file(path: Path, suffix: str = ".tmp") -> Iterator[str]:
+    """A temporary file beside ``path`` that replaces ``path`` when the block succeeds.
+
+    Parameters
+    ----------
+    path
+        The destination; its directory must exist.
+    suffix
+        End of the temporary name (writers that pick a format from the name need it).
+
+    Yields
+    ------
+    str
+        The temporary file's name (created empty), to write to in the block.  When the
+        block ends normally the file gets mode 0644 (``mkstemp`` creates 0600) and is
+        renamed to ``path``; on any exception it is removed and the exception raised.
+    """
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        yield tmp
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def save_npz(path: Path, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Path:
     """Write arrays and JSON metadata to ``path`` atomically.
 
@@ -97,15 +129,10 @@ def save_npz(path: Path, arrays: dict[str, np.ndarray], meta: dict[str, Any]) ->
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    # Any: NumPy's stub would match the names against savez_compressed's own keywords
+    payload: dict[str, Any] = {"meta": np.array(json.dumps(meta)), **arrays}
+    with atomic_file(path) as tmp, open(tmp, "wb") as f:
+        np.savez_compressed(f, **payload)
     return path
 
 

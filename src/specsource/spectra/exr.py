@@ -21,13 +21,13 @@ temporary name, then renamed).
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from specsource.errors import OptionError, SpecsourceError
+from specsource.spectra._cache import atomic_file
 
 __all__ = ["channel_name", "write_spectral_exr"]
 
@@ -170,13 +170,6 @@ def write_spectral_exr(
     out = Path(path)
     if not out.parent.is_dir():
         raise SpecsourceError(f"{out}: directory {out.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp.exr", dir=out.parent)
-    os.close(fd)
-    try:
+    with atomic_file(out, ".tmp.exr") as tmp:
         OpenEXR.File(dict(header), dict(channels)).write(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return out

@@ -12,7 +12,6 @@ from __future__ import annotations
 import itertools
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from specsource.errors import OptionError, SpecsourceError
+from specsource.spectra._cache import atomic_file
 
 __all__ = ["plot_pixel_spectra"]
 
@@ -283,18 +283,9 @@ def plot_pixel_spectra(
     oiio.ImageBufAlgo.copy(png, buf, oiio.UINT8)
     # atomically: a temporary name with the same suffix (OpenImageIO picks the format from
     # it), then a rename; nothing is left behind on failure
-    fd, tmp = tempfile.mkstemp(
-        prefix=out.name + ".", suffix=".tmp" + (out.suffix or ".png"), dir=out.parent
-    )
-    os.close(fd)
-    try:
+    with atomic_file(out, ".tmp" + (out.suffix or ".png")) as tmp:
         if not png.write(tmp, oiio.UINT8) or png.has_error:
             raise SpecsourceError(
                 f"{out}: cannot write the PNG ({png.geterror() or oiio.geterror()})"
             )
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return out
