@@ -127,13 +127,14 @@ class ColourSpace:
         colour = import_colour()
         if self.colour_name is not None and self.matrix is None:
             return colour.RGB_COLOURSPACES[self.colour_name]
-        derived = self.matrix is None
+        matrix = self.matrix
+        derived = matrix is None
         return colour.RGB_Colourspace(
             self.name,
             np.asarray(self.primaries, dtype=np.float64),
             np.asarray(self.white, dtype=np.float64),
-            matrix_RGB_to_XYZ=None if derived else np.asarray(self.matrix),
-            matrix_XYZ_to_RGB=None if derived else np.linalg.inv(self.matrix),
+            matrix_RGB_to_XYZ=None if matrix is None else np.asarray(matrix),
+            matrix_XYZ_to_RGB=None if matrix is None else np.linalg.inv(matrix),
             use_derived_matrix_RGB_to_XYZ=derived,
             use_derived_matrix_XYZ_to_RGB=derived,
         )
@@ -404,11 +405,13 @@ def custom_space(
     and the transfer matches within :data:`TRANSFER_TOLERANCE`, that named space
     is returned; when only the primaries match, that space's primaries with this
     transfer (named ``name``); otherwise a custom space with ``matrix`` (or the
-    matrix derived from the primaries).
+    matrix derived from the primaries), named ``name`` or, without one,
+    ``"custom primaries, <transfer>"``.
     """
     family = match_primaries(primaries, white)
     if family is None:
-        return ColourSpace(name, primaries, white, transfer, None, matrix, (), "")
+        label = name if name is not None else f"custom primaries, {transfer.name}"
+        return ColourSpace(label, primaries, white, transfer, None, matrix, (), "")
     for space in SPACES:
         if space.basis == family.basis and (
             tf.transfer_difference(space.transfer, transfer) <= TRANSFER_TOLERANCE

@@ -95,7 +95,7 @@ class UpsampleReport:
         return d
 
 
-def check_wavelengths(wavelengths_nm: Any) -> np.ndarray:
+def check_wavelengths(wavelengths_nm: npt.ArrayLike | None) -> np.ndarray:
     """Validate wavelengths: finite, within 360–830 nm.
 
     Parameters
@@ -128,7 +128,7 @@ def check_wavelengths(wavelengths_nm: Any) -> np.ndarray:
 
 
 def prepare_rgb(
-    rgb: Any, mode: str, dtype: Any = None
+    rgb: npt.ArrayLike, mode: str, dtype: npt.DTypeLike | None = None
 ) -> tuple[np.ndarray, tuple[int, ...], np.dtype]:
     """Validate linear RGB and flatten it.
 
@@ -192,7 +192,7 @@ def prepare_rgb(
     return flat, a.shape[:-1], dtype
 
 
-def _flat_index(index: Any, n: int) -> np.ndarray:
+def _flat_index(index: npt.ArrayLike | slice, n: int) -> np.ndarray:
     if isinstance(index, slice):
         return np.arange(n)[index]
     idx = np.asarray(index)
@@ -304,7 +304,11 @@ class SpectralCoefficients(ABC):
             )
         return illuminant_spd(self.illuminant, wavelengths_nm) * self.radiance_scale
 
-    def evaluate(self, wavelengths_nm: Any = None, index: Any = None) -> np.ndarray:
+    def evaluate(
+        self,
+        wavelengths_nm: npt.ArrayLike | None = None,
+        index: npt.ArrayLike | slice | None = None,
+    ) -> np.ndarray:
         """Spectra of all pixels or of a chunk, on a wavelength grid.
 
         Parameters
@@ -352,7 +356,7 @@ class SpectralCoefficients(ABC):
             self._fill(ctx, rows, out[a:b])
         return out.reshape(*out_shape, len(wl))
 
-    def evaluate_at(self, wavelengths_nm: Any, index: Any) -> np.ndarray:
+    def evaluate_at(self, wavelengths_nm: npt.ArrayLike, index: npt.ArrayLike) -> np.ndarray:
         """One value per (pixel, wavelength) pair, e.g. per ray.
 
         Parameters
@@ -534,7 +538,7 @@ def begin_request(
     mode: str,
     illuminant: str | None,
     white_luminance_cd_m2: float | None,
-    dtype: npt.DTypeLike,
+    dtype: npt.DTypeLike | None,
 ) -> Request:
     """Validate the arguments every method takes (see :func:`prepare_rgb`).
 

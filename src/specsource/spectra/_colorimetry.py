@@ -35,6 +35,7 @@ from functools import cache
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.colourspace._colour import import_colour
 from specsource.colourspace.spaces import SPECTRAL_WHITES, resolve_colourspace, working_space
@@ -144,10 +145,11 @@ def _cmfs_1nm() -> np.ndarray:
 
 
 @cache
-@cache
 def _cmf_table() -> tuple[np.ndarray, np.ndarray]:
+    """colour-science's 1 nm CMF table as stored, for :func:`cmfs_at` (it differs from
+    :func:`_cmfs_1nm`, the same table aligned by colour-science, by ≤ 2e-15)."""
     colour = import_colour()
-    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
+    cmfs = colour.MSDS_CMFS[_OBSERVER]
     wl = np.array(cmfs.wavelengths, np.float64)
     values = np.array(cmfs.values, np.float64)
     wl.flags.writeable = False
@@ -155,7 +157,7 @@ def _cmf_table() -> tuple[np.ndarray, np.ndarray]:
     return wl, values
 
 
-def cmfs_at(wavelengths_nm: Any) -> np.ndarray:
+def cmfs_at(wavelengths_nm: npt.ArrayLike) -> np.ndarray:
     """CIE 1931 2° ``x̄, ȳ, z̄`` at any wavelengths, ``(..., 3)``.
 
     Linear interpolation of colour-science's 1 nm table (360–830 nm), 0 outside it.

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.errors import OptionError, SpecsourceError
 from specsource.spectra._cache import atomic_file
@@ -53,13 +54,13 @@ def channel_name(wavelength_nm: float, layer: str = "S0") -> str:
 
 
 def write_spectral_exr(
-    rgb: Any,
+    rgb: npt.ArrayLike,
     path: str | os.PathLike[str],
     *,
     method: str = "jakob2019",
     colourspace: str = "sRGB",
     mode: str = "emission",
-    wavelengths_nm: Any = None,
+    wavelengths_nm: npt.ArrayLike | None = None,
     white_luminance_cd_m2: float | None = 100.0,
     illuminant: str | None = None,
     half: bool = False,

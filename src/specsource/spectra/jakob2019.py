@@ -58,6 +58,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.colourspace.colorimetry import delta_E_2000, xyz_to_lab
 from specsource.colourspace.spaces import resolve_colourspace
@@ -190,11 +191,25 @@ class Jakob2019Table:
     key: str
     build_seconds: float = 0.0
     lightness: np.ndarray | None = field(default=None, repr=False)
+    _node_planes: tuple[np.ndarray, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.kind == "reflectance" and self.lightness is None:
             object.__setattr__(self, "lightness", lightness_scale(self.size))
         object.__setattr__(self, "_node_planes", _planes(self.coefficients))
+
+    @property
+    def levels(self) -> np.ndarray:
+        """Reflectance table: :attr:`lightness`, the maximum component of each level.
+
+        Raises
+        ------
+        OptionError
+            For an emission table, which has no levels.
+        """
+        if self.lightness is None:
+            raise OptionError("table", "an emission table has no lightness levels")
+        return self.lightness
 
     @property
     def worst_residual(self) -> float:
@@ -206,7 +221,7 @@ class Jakob2019Table:
         """Memory of the coefficients (bytes)."""
         return int(self.coefficients.nbytes)
 
-    def lookup(self, rgb: Any) -> np.ndarray:
+    def lookup(self, rgb: npt.ArrayLike) -> np.ndarray:
         """Interpolated coefficients, as colour-science's ``RGB_to_coefficients``.
 
         Parameters
@@ -223,7 +238,7 @@ class Jakob2019Table:
         a = np.asarray(rgb, float)
         flat = a.reshape(-1, 3)
         if self.kind == "reflectance":
-            out = _lookup_3d(self.coefficients, self.lightness, flat, self._node_planes)
+            out = _lookup_3d(self.coefficients, self.levels, flat, self._node_planes)
         else:
             out = _lookup_2d(self.coefficients, flat, self._node_planes)
         return out.reshape(a.shape)
@@ -475,12 +490,12 @@ def build_jakob2019_table(
             target, levels[1:].reshape(-1, 3), fine, 10, _tolerance(target), _C_MAX
         )
         levels[1:] = polished.reshape(size - 1, ncol, 3)
-        residual = np.zeros((size, ncol))
-        residual[1:] = err.reshape(size - 1, ncol)
+        node_err = np.zeros((size, ncol))
+        node_err[1:] = err.reshape(size - 1, ncol)
         # level 0 (black) is never interpolated by this package; keep level 1
         levels[0] = levels[1]
-        coeffs = levels.reshape(size, 3, size, size, 3).transpose(1, 0, 2, 3, 4)
-        residual = residual.reshape(size, 3, size, size).transpose(1, 0, 2, 3)
+        coeffs: np.ndarray = levels.reshape(size, 3, size, size, 3).transpose(1, 0, 2, 3, 4)
+        residual: np.ndarray = node_err.reshape(size, 3, size, size).transpose(1, 0, 2, 3)
     else:
         c = np.zeros((ncol, 3))  # S = 1/2: the grey at the slice
         steps = 8
@@ -516,7 +531,9 @@ def _file_name(cs: str, kind: str, size: int) -> str:
     return f"jakob2019_{_slug(cs)}_{kind}{size}.npz"
 
 
-def save_table(table: Jakob2019Table, path: str | Path, dtype: Any = np.float64) -> Path:
+def save_table(
+    table: Jakob2019Table, path: str | Path, dtype: npt.DTypeLike = np.float64
+) -> Path:
     """Save a table as ``.npz`` (coefficients in ``dtype``), atomically, with its key."""
     meta = {
         "key": table.key,
@@ -662,13 +679,13 @@ _DARK_MODES = ("scaled", "table")
 
 
 def upsample_jakob2019(
-    rgb: Any,
+    rgb: npt.ArrayLike,
     *,
     colourspace: str = "sRGB",
     mode: str = "emission",
     illuminant: str | None = None,
     white_luminance_cd_m2: float | None = None,
-    dtype: Any = None,
+    dtype: npt.DTypeLike | None = None,
     refine: int = 0,
     table_size: int | None = None,
     slice_size: int | None = None,
@@ -751,6 +768,8 @@ def upsample_jakob2019(
     cs = req.colorimetry.name
     if table is not None and table.colourspace != cs:
         raise OptionError("table", f"a table for {table.colourspace}; expected one for {cs}")
+    slice_table: Jakob2019Table | None
+    cube_table: Jakob2019Table | None
     if req.mode == "emission":
         if table is not None and table.kind != "emission":
             raise OptionError("table", f"a {table.kind} table; emission needs an emission table")
@@ -847,7 +866,7 @@ def _coefficients(
         if table.kind == "emission":
             s = 2.0 * vmax[idx]
         else:  # below the first non-zero level: that level's spectrum, scaled
-            level1 = table.lightness[1]
+            level1 = table.levels[1]
             s = np.minimum(vmax[idx] / level1, 1.0)
         scale[idx] = s
         for a in range(0, idx.size, _CHUNK):

@@ -59,7 +59,7 @@ def upsample_mallett2019(
     mode: str = "emission",
     illuminant: str | None = None,
     white_luminance_cd_m2: float | None = None,
-    dtype: npt.DTypeLike = None,
+    dtype: npt.DTypeLike | None = None,
 ) -> BasisCoefficients:
     """Upsample linear sRGB with the Mallett & Yuksel (2019) basis.
 

@@ -35,7 +35,7 @@ import numpy as np
 import numpy.typing as npt
 
 from specsource.colourspace._colour import import_colour
-from specsource.errors import OptionError, SpecsourceWarning
+from specsource.errors import OptionError, SpecsourceError, SpecsourceWarning
 from specsource.spectra._base import BasisCoefficients, UpsampleMethod, begin_request, native_range
 from specsource.spectra._colorimetry import quiet_colour
 
@@ -70,6 +70,8 @@ def otsu2018_dataset() -> dict[str, np.ndarray]:
     from colour.utilities import domain_range_scale
 
     shape = data.shape
+    if shape is None:  # pragma: no cover - colour-science ships the dataset with its shape
+        raise SpecsourceError("colour-science's Otsu 2018 dataset has no spectral shape")
     wl = np.array(shape.wavelengths, float)
     cmfs, ill = handle_spectral_arguments(
         None,
@@ -140,7 +142,7 @@ def upsample_otsu2018(
     mode: str = "reflectance",
     illuminant: str | None = None,
     white_luminance_cd_m2: float | None = None,
-    dtype: npt.DTypeLike = None,
+    dtype: npt.DTypeLike | None = None,
     near_black_Y: float = NEAR_BLACK_Y,
 ) -> BasisCoefficients:
     """Upsample linear RGB with Otsu et al. (2018), unclipped.

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.errors import OptionError, SpecsourceError
 from specsource.spectra._cache import atomic_file
@@ -104,19 +105,19 @@ def _display_colour(rgb: np.ndarray, colourspace: str) -> np.ndarray:
 
 
 def plot_pixel_spectra(
-    rgb: Any,
+    rgb: npt.ArrayLike,
     pixels: Sequence[tuple[int, int]],
     path: str | os.PathLike[str],
     *,
     methods: Sequence[str] = ("jakob2019",),
     colourspace: str = "sRGB",
     mode: str = "emission",
-    wavelengths_nm: Any = None,
+    wavelengths_nm: npt.ArrayLike | None = None,
     normalise: bool = False,
     title: str | None = None,
     size_px: tuple[int, int] = (960, 560),
     method_options: dict[str, dict[str, Any]] | None = None,
-    reference: dict[str, tuple[Any, Any]] | None = None,
+    reference: dict[str, tuple[npt.ArrayLike, ...]] | None = None,
     ylabel: str | None = None,
 ) -> Path:
     """Plot the spectra that methods recover for chosen pixels; write a PNG.

@@ -102,7 +102,7 @@ def upsample_smits1999(
     mode: str = "emission",
     illuminant: str | None = None,
     white_luminance_cd_m2: float | None = None,
-    dtype: npt.DTypeLike = None,
+    dtype: npt.DTypeLike | None = None,
 ) -> BasisCoefficients:
     """Upsample linear sRGB with Smits' (1999) decomposition.
 

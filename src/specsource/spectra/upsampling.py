@@ -47,7 +47,7 @@ def upsample_coefficients(
     mode: str = "emission",
     illuminant: str | None = None,
     white_luminance_cd_m2: float | None = None,
-    dtype: npt.DTypeLike = None,
+    dtype: npt.DTypeLike | None = None,
     **options: Any,
 ) -> SpectralCoefficients:
     """Upsample linear RGB to a compact per-pixel spectral model.
@@ -117,7 +117,7 @@ def upsample(
     wavelengths_nm: npt.ArrayLike | None = None,
     illuminant: str | None = None,
     white_luminance_cd_m2: float | None = None,
-    dtype: npt.DTypeLike = None,
+    dtype: npt.DTypeLike | None = None,
     **options: Any,
 ) -> np.ndarray:
     """Upsample linear RGB to dense spectra.
