@@ -7,7 +7,9 @@ One concern per module:
 - :mod:`~specsource.colourspace.lcms` — LittleCMS (Pillow) for lookup-table profiles;
 - :mod:`~specsource.colourspace.png` — PNG ``cICP``/``iCCP``/``sRGB``/``cHRM``/``gAMA``;
 - :mod:`~specsource.colourspace.cicp` — ITU-T H.273 code points (video tags, PNG cICP);
-- :mod:`~specsource.colourspace.spaces` — named spaces, working spaces, conversions;
+- :mod:`~specsource.colourspace.spaces` — named spaces, working spaces (the one alias
+  table; those with a spectral model), conversions;
+- :mod:`~specsource.colourspace.colorimetry` — CIE L*a*b* and CIEDE2000;
 - :mod:`~specsource.colourspace.transfer` — transfer functions (colour-science);
 - :mod:`~specsource.colourspace.ocio` — named OCIO spaces via OpenImageIO;
 - :mod:`~specsource.colourspace.linearisation` — :func:`linearise` and :class:`LinearImage`.

@@ -14,7 +14,16 @@ __all__ = ["import_colour", "normalise_name"]
 
 @cache
 def import_colour() -> ModuleType:
-    """The ``colour`` package, imported without its optional-plotting notice."""
+    """The ``colour`` package, imported without its optional-plotting notice.
+
+    The package's one way to import colour-science: its "Matplotlib not available"
+    warning is not ours to show.
+
+    Returns
+    -------
+    module
+        ``colour``.
+    """
     with warnings.catch_warnings():
         warnings.filterwarnings(
             "ignore", message=r'.*"Matplotlib" related API features are not available'
@@ -24,5 +33,16 @@ def import_colour() -> ModuleType:
 
 
 def normalise_name(name: str) -> str:
-    """Lower case without spaces and punctuation: ``"Adobe RGB (1998)"`` → ``"adobergb1998"``."""
+    """A name as the alias tables hold it: lower case, letters and digits only.
+
+    Parameters
+    ----------
+    name
+        E.g. ``"Adobe RGB (1998)"``.
+
+    Returns
+    -------
+    str
+        E.g. ``"adobergb1998"``.
+    """
     return "".join(ch for ch in name.casefold() if ch.isalnum())

@@ -109,7 +109,20 @@ class ColourSpace:
     basis: str = ""
 
     def with_transfer(self, transfer: Transfer, name: str | None = None) -> ColourSpace:
-        """The same primaries and white with another transfer function."""
+        """The same primaries and white with another transfer function.
+
+        Parameters
+        ----------
+        transfer
+            The new transfer function.
+        name
+            The new space's name; default ``"<primaries> primaries, <transfer>"``.
+
+        Returns
+        -------
+        ColourSpace
+            Without aliases.
+        """
         return replace(
             self,
             transfer=transfer,
@@ -123,7 +136,14 @@ class ColourSpace:
         return _BASIS_NAMES.get(self.basis, self.name)
 
     def colour_object(self) -> object:
-        """The colour-science ``RGB_Colourspace`` with this space's matrices."""
+        """The colour-science ``RGB_Colourspace`` with this space's matrices.
+
+        Returns
+        -------
+        colour.RGB_Colourspace
+            colour-science's own entry for a named space, else one built from the
+            primaries and white (or :attr:`matrix`).
+        """
         colour = import_colour()
         if self.colour_name is not None and self.matrix is None:
             return colour.RGB_COLOURSPACES[self.colour_name]
@@ -140,7 +160,13 @@ class ColourSpace:
         )
 
     def rgb_to_xyz(self) -> np.ndarray:
-        """RGB → CIE XYZ matrix (3 x 3, white has ``Y = 1``)."""
+        """RGB → CIE XYZ matrix.
+
+        Returns
+        -------
+        (3, 3) ndarray
+            ``XYZ = M @ rgb`` for linear RGB (white has ``Y = 1``).
+        """
         return np.asarray(self.colour_object().matrix_RGB_to_XYZ, dtype=np.float64)  # type: ignore[attr-defined]
 
 
@@ -299,7 +325,14 @@ def _index() -> dict[str, ColourSpace]:
 
 
 def space_names() -> list[str]:
-    """The names :func:`lookup_space` accepts (one per space, without aliases)."""
+    """The names of the named spaces.
+
+    Returns
+    -------
+    list of str
+        One name per space of :data:`SPACES` (what :func:`lookup_space` accepts,
+        without the aliases).
+    """
     return [s.name for s in SPACES]
 
 
@@ -313,6 +346,16 @@ def lookup_space(name: str, *, option: str = "--colourspace") -> ColourSpace | N
         ``"<space> gamma G"`` or ``"linear <space>"``.
     option
         The option named in errors (a bad gamma value).
+
+    Returns
+    -------
+    ColourSpace or None
+        The space (a named one, or one derived from it by the patterns).
+
+    Raises
+    ------
+    OptionError
+        For a gamma outside 0.1–10.
     """
     key = normalise_name(name)
     found = _index().get(key)
@@ -346,7 +389,20 @@ def lookup_space(name: str, *, option: str = "--colourspace") -> ColourSpace | N
 
 
 def working_space(name: str, *, option: str = "--working-space") -> ColourSpace:
-    """The linear working space called ``name`` (``"sRGB"``, ``"Rec.2020"``, ``"ACEScg"``...).
+    """The linear working space called ``name``.
+
+    Parameters
+    ----------
+    name
+        ``"sRGB"``, ``"Rec.2020"``, ``"ACEScg"``, ``"Display P3"``, ``"ACES2065-1"`` or
+        any alias of them (case, spaces and punctuation ignored).
+    option
+        The option named in errors.
+
+    Returns
+    -------
+    ColourSpace
+        The linear named space, renamed to the canonical working-space name.
 
     Raises
     ------
@@ -407,6 +463,23 @@ def custom_space(
     transfer (named ``name``); otherwise a custom space with ``matrix`` (or the
     matrix derived from the primaries), named ``name`` or, without one,
     ``"custom primaries, <transfer>"``.
+
+    Parameters
+    ----------
+    name
+        What the file calls it, or ``None``.
+    primaries
+        CIE xy of red, green and blue.
+    white
+        CIE xy of the white.
+    transfer
+        How its code values decode.
+    matrix
+        The file's own RGB → XYZ matrix (an ICC profile's), if any.
+
+    Returns
+    -------
+    ColourSpace
     """
     family = match_primaries(primaries, white)
     if family is None:
@@ -421,7 +494,20 @@ def custom_space(
 
 
 def match_primaries(primaries: Primaries, white: XY) -> ColourSpace | None:
-    """The first named space with these primaries and white (within :data:`XY_TOLERANCE`)."""
+    """The first named space with these primaries and white.
+
+    Parameters
+    ----------
+    primaries
+        CIE xy of red, green and blue.
+    white
+        CIE xy of the white.
+
+    Returns
+    -------
+    ColourSpace or None
+        The first of :data:`SPACES` within :data:`XY_TOLERANCE` of both, or ``None``.
+    """
     p = np.asarray(primaries, dtype=np.float64)
     w = np.asarray(white, dtype=np.float64)
     for space in SPACES:
@@ -434,10 +520,18 @@ def match_primaries(primaries: Primaries, white: XY) -> ColourSpace | None:
 
 
 def conversion_matrix(source: ColourSpace, target: ColourSpace) -> np.ndarray:
-    """Linear RGB → linear RGB matrix with Bradford chromatic adaptation (3 x 3).
+    """Linear RGB → linear RGB matrix with Bradford chromatic adaptation.
 
-    The identity between spaces of one basis (same primaries and white);
-    otherwise colour-science's ``matrix_RGB_to_RGB(source, target, "Bradford")``.
+    Parameters
+    ----------
+    source, target
+        The spaces.
+
+    Returns
+    -------
+    (3, 3) ndarray
+        The identity between spaces of one basis (same primaries and white);
+        otherwise colour-science's ``matrix_RGB_to_RGB(source, target, "Bradford")``.
     """
     if source.basis and source.basis == target.basis and source.matrix is None:
         return np.eye(3)
@@ -453,6 +547,17 @@ def conversion_matrix(source: ColourSpace, target: ColourSpace) -> np.ndarray:
 
 
 def xy_from_xyz(xyz: np.ndarray) -> XY:
-    """CIE xy of an XYZ triple."""
+    """CIE xy of an XYZ triple.
+
+    Parameters
+    ----------
+    xyz : (3,) array_like
+        Tristimulus values (not all zero).
+
+    Returns
+    -------
+    tuple of float
+        ``(x, y)``.
+    """
     s = float(np.sum(xyz))
     return (float(xyz[0] / s), float(xyz[1] / s))

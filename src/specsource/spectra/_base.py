@@ -89,7 +89,13 @@ class UpsampleReport:
     notes: tuple[str, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
-        """A JSON-ready dictionary."""
+        """A JSON-ready dictionary.
+
+        Returns
+        -------
+        dict
+            The fields by name, ``notes`` as a list.
+        """
         d = asdict(self)
         d["notes"] = list(self.notes)
         return d
@@ -521,7 +527,18 @@ class Request:
     radiance_scale: float
 
     def report(self, **fields: Any) -> UpsampleReport:
-        """The report of this request: method, colour space, mode and pixel count, and ``fields``."""
+        """The report of this request.
+
+        Parameters
+        ----------
+        **fields
+            The other fields of :class:`UpsampleReport` (``notes``, ``n_out_of_range``...).
+
+        Returns
+        -------
+        UpsampleReport
+            With this request's method, colour space, mode and pixel count.
+        """
         return UpsampleReport(
             method=self.method,
             colourspace=self.colorimetry.name,

@@ -6,10 +6,12 @@ method is exact:
 - CIE 1931 2° colour matching functions at 1 nm (colour-science's table),
   on the reference grid 360–780 nm (:data:`REFERENCE_WAVELENGTHS_NM`).  colour's
   tabulated CIE D65 stops at 780 nm, so colorimetry stops there too.
-- Each working colour space is its primaries (from colour-science) plus the
-  spectral power distribution of its white illuminant (CIE D65 for sRGB,
-  Rec.2020 and Display P3; the CIE D-series spectrum at the ACES white point for
-  ACEScg, as pbrt-v4 does).  The white point used in the RGB ↔ XYZ matrix is the
+- Each working colour space (those of
+  :data:`specsource.colourspace.spaces.SPECTRAL_WHITES`, named as
+  :func:`~specsource.colourspace.spaces.resolve_colourspace` accepts) is its
+  primaries (from colour-science) plus the spectral power distribution of its
+  white illuminant (CIE D65 for sRGB, Rec.2020 and Display P3; the CIE D-series
+  spectrum at the ACES white point for ACEScg, as pbrt-v4 does).  The white point used in the RGB ↔ XYZ matrix is the
   *integrated* illuminant, so a flat unit reflectance maps to RGB (1, 1, 1)
   exactly (pbrt-v4 convention); it differs from the rounded published xy by
   about 1e-5.
@@ -98,7 +100,13 @@ BENIGN_COLOUR_WARNINGS = (
 
 @contextmanager
 def quiet_colour() -> Iterator[None]:
-    """Ignore colour-science's *benign* runtime notices (and only those) in a block."""
+    """Ignore colour-science's *benign* runtime notices (and only those) in a block.
+
+    Yields
+    ------
+    None
+        Inside the block, :data:`BENIGN_COLOUR_WARNINGS` are ignored.
+    """
     colour = import_colour()
     with warnings.catch_warnings():
         for message in BENIGN_COLOUR_WARNINGS:
@@ -158,9 +166,17 @@ def _cmf_table() -> tuple[np.ndarray, np.ndarray]:
 
 
 def cmfs_at(wavelengths_nm: npt.ArrayLike) -> np.ndarray:
-    """CIE 1931 2° ``x̄, ȳ, z̄`` at any wavelengths, ``(..., 3)``.
+    """CIE 1931 2° ``x̄, ȳ, z̄`` at any wavelengths.
 
-    Linear interpolation of colour-science's 1 nm table (360–830 nm), 0 outside it.
+    Parameters
+    ----------
+    wavelengths_nm : array_like
+        Wavelengths (nm), any shape.
+
+    Returns
+    -------
+    (..., 3) ndarray
+        Linear interpolation of colour-science's 1 nm table (360–830 nm), 0 outside it.
     """
     wl, values = _cmf_table()
     lam = np.asarray(wavelengths_nm, np.float64)
@@ -276,7 +292,13 @@ class Colorimetry:
         return self.white_XYZ[:2] / np.sum(self.white_XYZ)
 
     def fingerprint(self) -> dict[str, Any]:
-        """The inputs that determine anything built from this colorimetry."""
+        """The inputs that determine anything built from this colorimetry.
+
+        Returns
+        -------
+        dict
+            Names → values (for :func:`~specsource.spectra._cache.input_key`).
+        """
         return {
             "colourspace": self.name,
             "illuminant": self.illuminant_name,

@@ -68,7 +68,23 @@ def sigmoid(x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
 def quadratic(
     c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, t: np.ndarray, out: np.ndarray | None = None
 ) -> np.ndarray:
-    """``x = (c₀ t + c₁) t + c₂``, broadcast, into ``out`` (default a new array)."""
+    """The sigmoid's quadratic ``x = (c₀ t + c₁) t + c₂`` (Horner's scheme).
+
+    Parameters
+    ----------
+    c0, c1, c2 : ndarray
+        The coefficients, broadcast against ``t`` (``c[:, 0:1]``... for spectra on a
+        grid, ``c[:, 0]``... for one wavelength per colour).
+    t : ndarray
+        Normalised wavelengths (:func:`normalised_wavelength`).
+    out : ndarray, optional
+        Where to write the result; default a new array.
+
+    Returns
+    -------
+    ndarray
+        ``out``.
+    """
     out = np.multiply(c0, t, out=out)
     out += c1
     out *= t
@@ -77,7 +93,18 @@ def quadratic(
 
 
 def normalised_wavelength(wavelengths_nm: npt.ArrayLike) -> npt.NDArray[np.float64]:
-    """``t = (λ − 360 nm) / (780 nm − 360 nm)``, the polynomial's variable."""
+    """The quadratic's variable ``t = (λ − 360 nm) / (780 nm − 360 nm)``.
+
+    Parameters
+    ----------
+    wavelengths_nm : array_like
+        Wavelengths (nm).
+
+    Returns
+    -------
+    ndarray
+        ``t``, float64, of the same shape.
+    """
     return (np.asarray(wavelengths_nm, np.float64) - LAMBDA_MIN_NM) / _SPAN
 
 
@@ -127,7 +154,18 @@ def to_dimensional(c: np.ndarray) -> np.ndarray:
 
 
 def to_dimensionless(coefficients_nm: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`to_dimensional`."""
+    """Colour-science's nm form → dimensionless coefficients (inverse of :func:`to_dimensional`).
+
+    Parameters
+    ----------
+    coefficients_nm : (..., 3) array_like
+        ``A, B, C`` with ``x = A λ² + B λ + C``, λ in nm.
+
+    Returns
+    -------
+    (..., 3) ndarray
+        ``c₀, c₁, c₂`` with ``x = c₀ t² + c₁ t + c₂``.
+    """
     d = np.asarray(coefficients_nm, float)
     A, B, C = d[..., 0], d[..., 1], d[..., 2]
     lo, s = LAMBDA_MIN_NM, _SPAN
@@ -135,7 +173,18 @@ def to_dimensionless(coefficients_nm: np.ndarray) -> np.ndarray:
 
 
 def grey_coefficients(v: np.ndarray) -> np.ndarray:
-    """Closed-form coefficients of the flat spectrum ``S = v`` (0 < v < 1), pbrt-v4's."""
+    """Closed-form coefficients of the flat spectrum ``S = v`` (pbrt-v4's).
+
+    Parameters
+    ----------
+    v : array_like
+        Values in (0, 1).
+
+    Returns
+    -------
+    (..., 3) ndarray
+        ``(0, 0, (v − ½) / √(v (1 − v)))``.
+    """
     v = np.asarray(v, float)
     c = np.zeros((*v.shape, 3))
     c[..., 2] = (v - 0.5) / np.sqrt(v * (1.0 - v))
@@ -171,6 +220,22 @@ class ForwardModel:
         (Catmull–Rom) interpolant of S against the 1 nm reference weights
         (``Wc = Pᵀ W``): a fourth-order approximation of the reference integral
         (ΔE76 ≤ 0.01 against it at 5 nm for colours of the sRGB cube).
+
+        Parameters
+        ----------
+        cm
+            The colorimetry (its 1 nm weights and white).
+        step_nm
+            Grid step: 1, or a divisor of the 360–780 nm span.
+
+        Returns
+        -------
+        ForwardModel
+
+        Raises
+        ------
+        ValueError
+            If ``step_nm`` does not divide the span.
         """
         wl1 = cm.wavelengths_nm
         if step_nm == 1.0:
@@ -186,11 +251,31 @@ class ForwardModel:
         return cls(T=T, W=W, TW=TW, white=np.array(cm.white_XYZ))
 
     def xyz(self, c: np.ndarray) -> np.ndarray:
-        """XYZ of the sigmoid spectra of coefficients ``c`` (n, 3)."""
+        """XYZ of sigmoid spectra.
+
+        Parameters
+        ----------
+        c : (n, 3) ndarray
+            Dimensionless coefficients.
+
+        Returns
+        -------
+        (n, 3) ndarray
+        """
         return sigmoid(c @ self.T) @ self.W
 
     def lab(self, XYZ: np.ndarray) -> np.ndarray:
-        """CIELAB relative to :attr:`white`."""
+        """CIELAB relative to :attr:`white`.
+
+        Parameters
+        ----------
+        XYZ : (n, 3) ndarray
+            Tristimulus values on the scale of :attr:`white`.
+
+        Returns
+        -------
+        (n, 3) ndarray
+        """
         return xyz_to_lab(XYZ, self.white)
 
 

@@ -244,7 +244,12 @@ class Jakob2019Table:
         return out.reshape(a.shape)
 
     def to_colour(self) -> Any:
-        """This reflectance table as a ``colour.recovery.LUT3D_Jakob2019`` (via .coeff)."""
+        """This reflectance table as colour-science's lookup table (via a .coeff file).
+
+        Returns
+        -------
+        colour.recovery.LUT3D_Jakob2019
+        """
         import tempfile
 
         from specsource.colourspace._colour import import_colour
@@ -534,7 +539,21 @@ def _file_name(cs: str, kind: str, size: int) -> str:
 def save_table(
     table: Jakob2019Table, path: str | Path, dtype: npt.DTypeLike = np.float64
 ) -> Path:
-    """Save a table as ``.npz`` (coefficients in ``dtype``), atomically, with its key."""
+    """Save a table as ``.npz``, atomically, with its key.
+
+    Parameters
+    ----------
+    table
+        The table.
+    path
+        Destination ``.npz`` (its directory is created).
+    dtype
+        Precision of the stored coefficients (the residuals are stored as float16).
+
+    Returns
+    -------
+    pathlib.Path
+    """
     meta = {
         "key": table.key,
         "kind": table.kind,
@@ -551,7 +570,20 @@ def save_table(
 
 
 def load_table(path: str | Path, key: str | None = None) -> Jakob2019Table | None:
-    """Read a table saved by :func:`save_table`; ``None`` if missing or of another key."""
+    """Read a table saved by :func:`save_table`.
+
+    Parameters
+    ----------
+    path
+        The ``.npz``.
+    key
+        If given, the file's key must equal it.
+
+    Returns
+    -------
+    Jakob2019Table or None
+        ``None`` if the file is missing, unreadable or of another key.
+    """
     got = load_npz(Path(path), key)
     if got is None:
         return None
@@ -568,7 +600,22 @@ def load_table(path: str | Path, key: str | None = None) -> Jakob2019Table | Non
 
 
 def packaged_table_path(colourspace: str, kind: str, size: int) -> Path:
-    """Where a table shipped inside the package would be."""
+    """Where a table shipped inside the package would be.
+
+    Parameters
+    ----------
+    colourspace
+        Canonical working colour space.
+    kind
+        ``"reflectance"`` or ``"emission"``.
+    size
+        Nodes per axis.
+
+    Returns
+    -------
+    pathlib.Path
+        In ``specsource/spectra/data`` (the file need not exist).
+    """
     return Path(str(resources.files("specsource.spectra") / "data")) / _file_name(
         colourspace, kind, size
     )
