@@ -311,6 +311,9 @@ def test_shipped_emission_table_is_current():
 def test_cache_is_keyed_and_reused(table_cache, monkeypatch):
     import specsource.spectra.jakob2019 as j
 
+    # a registry of its own: clearing the session's would make every later user of the
+    # 64³ table rebuild it (~25 s) when it was loaded from another cache directory
+    monkeypatch.setattr(j, "_TABLES", {})
     first = jakob2019_table("Display P3", "reflectance", 8)
     files = sorted(table_cache.glob("jakob2019_DisplayP3_reflectance8-*.npz"))
     assert len(files) == 1
