@@ -99,7 +99,8 @@ def benchmark_upsampling(
 
     api: list[dict[str, Any]] = []
     if colour_api_colours:
-        from specsource.spectra._colorimetry import import_colour, quiet_colour
+        from specsource.colourspace._colour import import_colour
+        from specsource.spectra._colorimetry import quiet_colour
 
         colour = import_colour()
         rec = colour.recovery

@@ -32,12 +32,14 @@ if TYPE_CHECKING:
 
 __all__ = [
     "SPACES",
+    "SPECTRAL_WHITES",
     "WORKING_SPACES",
     "ColourSpace",
     "conversion_matrix",
     "custom_space",
     "lookup_space",
     "match_primaries",
+    "resolve_colourspace",
     "space_names",
     "working_space",
 ]
@@ -107,7 +109,20 @@ class ColourSpace:
     basis: str = ""
 
     def with_transfer(self, transfer: Transfer, name: str | None = None) -> ColourSpace:
-        """The same primaries and white with another transfer function."""
+        """The same primaries and white with another transfer function.
+
+        Parameters
+        ----------
+        transfer
+            The new transfer function.
+        name
+            The new space's name; default ``"<primaries> primaries, <transfer>"``.
+
+        Returns
+        -------
+        ColourSpace
+            Without aliases.
+        """
         return replace(
             self,
             transfer=transfer,
@@ -121,23 +136,37 @@ class ColourSpace:
         return _BASIS_NAMES.get(self.basis, self.name)
 
     def colour_object(self) -> object:
-        """The colour-science ``RGB_Colourspace`` with this space's matrices."""
+        """The colour-science ``RGB_Colourspace`` with this space's matrices.
+
+        Returns
+        -------
+        colour.RGB_Colourspace
+            colour-science's own entry for a named space, else one built from the
+            primaries and white (or :attr:`matrix`).
+        """
         colour = import_colour()
         if self.colour_name is not None and self.matrix is None:
             return colour.RGB_COLOURSPACES[self.colour_name]
-        derived = self.matrix is None
+        matrix = self.matrix
+        derived = matrix is None
         return colour.RGB_Colourspace(
             self.name,
             np.asarray(self.primaries, dtype=np.float64),
             np.asarray(self.white, dtype=np.float64),
-            matrix_RGB_to_XYZ=None if derived else np.asarray(self.matrix),
-            matrix_XYZ_to_RGB=None if derived else np.linalg.inv(self.matrix),
+            matrix_RGB_to_XYZ=None if matrix is None else np.asarray(matrix),
+            matrix_XYZ_to_RGB=None if matrix is None else np.linalg.inv(matrix),
             use_derived_matrix_RGB_to_XYZ=derived,
             use_derived_matrix_XYZ_to_RGB=derived,
         )
 
     def rgb_to_xyz(self) -> np.ndarray:
-        """RGB → CIE XYZ matrix (3 x 3, white has ``Y = 1``)."""
+        """RGB → CIE XYZ matrix.
+
+        Returns
+        -------
+        (3, 3) ndarray
+            ``XYZ = M @ rgb`` for linear RGB (white has ``Y = 1``).
+        """
         return np.asarray(self.colour_object().matrix_RGB_to_XYZ, dtype=np.float64)  # type: ignore[attr-defined]
 
 
@@ -225,7 +254,7 @@ SPACES: tuple[ColourSpace, ...] = (
            "NTSC 1953"),
 )  # fmt: skip
 
-#: Working spaces linear RGB can be produced in (canonical names, as the spectra use).
+#: Working spaces linear RGB can be produced in: canonical name → its named space.
 WORKING_SPACES: dict[str, str] = {
     "sRGB": "Linear sRGB",
     "Rec.2020": "Linear Rec.2020",
@@ -234,6 +263,19 @@ WORKING_SPACES: dict[str, str] = {
     "ACES2065-1": "ACES2065-1",
 }
 
+#: The working spaces with a spectral model (those :mod:`specsource.spectra` upsamples
+#: from): canonical name → the illuminant whose spectrum is its white (a name of
+#: colour-science's ``SDS_ILLUMINANTS``, or ``"ACES"``: the CIE D series at the ACES white
+#: point, as pbrt-v4 does).
+SPECTRAL_WHITES: dict[str, str] = {
+    "sRGB": "D65",
+    "Rec.2020": "D65",
+    "ACEScg": "ACES",
+    "Display P3": "D65",
+}
+
+#: The one alias table of the working spaces: every name (normalised as
+#: :func:`~specsource.colourspace._colour.normalise_name` does) → canonical name.
 _WORKING_ALIASES = {
     "srgb": "sRGB",
     "linearsrgb": "sRGB",
@@ -283,7 +325,14 @@ def _index() -> dict[str, ColourSpace]:
 
 
 def space_names() -> list[str]:
-    """The names :func:`lookup_space` accepts (one per space, without aliases)."""
+    """The names of the named spaces.
+
+    Returns
+    -------
+    list of str
+        One name per space of :data:`SPACES` (what :func:`lookup_space` accepts,
+        without the aliases).
+    """
     return [s.name for s in SPACES]
 
 
@@ -297,6 +346,16 @@ def lookup_space(name: str, *, option: str = "--colourspace") -> ColourSpace | N
         ``"<space> gamma G"`` or ``"linear <space>"``.
     option
         The option named in errors (a bad gamma value).
+
+    Returns
+    -------
+    ColourSpace or None
+        The space (a named one, or one derived from it by the patterns).
+
+    Raises
+    ------
+    OptionError
+        For a gamma outside 0.1–10.
     """
     key = normalise_name(name)
     found = _index().get(key)
@@ -330,7 +389,20 @@ def lookup_space(name: str, *, option: str = "--colourspace") -> ColourSpace | N
 
 
 def working_space(name: str, *, option: str = "--working-space") -> ColourSpace:
-    """The linear working space called ``name`` (``"sRGB"``, ``"Rec.2020"``, ``"ACEScg"``...).
+    """The linear working space called ``name``.
+
+    Parameters
+    ----------
+    name
+        ``"sRGB"``, ``"Rec.2020"``, ``"ACEScg"``, ``"Display P3"``, ``"ACES2065-1"`` or
+        any alias of them (case, spaces and punctuation ignored).
+    option
+        The option named in errors.
+
+    Returns
+    -------
+    ColourSpace
+        The linear named space, renamed to the canonical working-space name.
 
     Raises
     ------
@@ -342,6 +414,37 @@ def working_space(name: str, *, option: str = "--working-space") -> ColourSpace:
         valid = ", ".join(WORKING_SPACES)
         raise OptionError(option, f"unknown working space {name!r}; expected one of {valid}")
     return replace(_index()[normalise_name(WORKING_SPACES[canonical])], name=canonical)
+
+
+def resolve_colourspace(name: str) -> str:
+    """The canonical name of a working space with a spectral model.
+
+    Parameters
+    ----------
+    name
+        Any name :func:`working_space` accepts for ``"sRGB"`` (also ``"Rec.709"``),
+        ``"Rec.2020"``, ``"ACEScg"`` or ``"Display P3"`` (also ``"P3"``, ``"P3-D65"``);
+        case, spaces and punctuation are ignored.
+
+    Returns
+    -------
+    str
+        A key of :data:`SPECTRAL_WHITES`.
+
+    Raises
+    ------
+    OptionError
+        For any other name (option ``colourspace``); the message lists the valid ones.
+    """
+    canonical = _WORKING_ALIASES.get(normalise_name(str(name)))
+    if canonical in SPECTRAL_WHITES:
+        return canonical
+    valid = ", ".join(SPECTRAL_WHITES)
+    if canonical is None:
+        message = f"unknown working colour space {name!r}; expected one of {valid}"
+    else:
+        message = f"working space {name!r} has no spectral model; expected one of {valid}"
+    raise OptionError("colourspace", message)
 
 
 def custom_space(
@@ -358,11 +461,30 @@ def custom_space(
     and the transfer matches within :data:`TRANSFER_TOLERANCE`, that named space
     is returned; when only the primaries match, that space's primaries with this
     transfer (named ``name``); otherwise a custom space with ``matrix`` (or the
-    matrix derived from the primaries).
+    matrix derived from the primaries), named ``name`` or, without one,
+    ``"custom primaries, <transfer>"``.
+
+    Parameters
+    ----------
+    name
+        What the file calls it, or ``None``.
+    primaries
+        CIE xy of red, green and blue.
+    white
+        CIE xy of the white.
+    transfer
+        How its code values decode.
+    matrix
+        The file's own RGB → XYZ matrix (an ICC profile's), if any.
+
+    Returns
+    -------
+    ColourSpace
     """
     family = match_primaries(primaries, white)
     if family is None:
-        return ColourSpace(name, primaries, white, transfer, None, matrix, (), "")
+        label = name if name is not None else f"custom primaries, {transfer.name}"
+        return ColourSpace(label, primaries, white, transfer, None, matrix, (), "")
     for space in SPACES:
         if space.basis == family.basis and (
             tf.transfer_difference(space.transfer, transfer) <= TRANSFER_TOLERANCE
@@ -372,7 +494,20 @@ def custom_space(
 
 
 def match_primaries(primaries: Primaries, white: XY) -> ColourSpace | None:
-    """The first named space with these primaries and white (within :data:`XY_TOLERANCE`)."""
+    """The first named space with these primaries and white.
+
+    Parameters
+    ----------
+    primaries
+        CIE xy of red, green and blue.
+    white
+        CIE xy of the white.
+
+    Returns
+    -------
+    ColourSpace or None
+        The first of :data:`SPACES` within :data:`XY_TOLERANCE` of both, or ``None``.
+    """
     p = np.asarray(primaries, dtype=np.float64)
     w = np.asarray(white, dtype=np.float64)
     for space in SPACES:
@@ -385,10 +520,18 @@ def match_primaries(primaries: Primaries, white: XY) -> ColourSpace | None:
 
 
 def conversion_matrix(source: ColourSpace, target: ColourSpace) -> np.ndarray:
-    """Linear RGB → linear RGB matrix with Bradford chromatic adaptation (3 x 3).
+    """Linear RGB → linear RGB matrix with Bradford chromatic adaptation.
 
-    The identity between spaces of one basis (same primaries and white);
-    otherwise colour-science's ``matrix_RGB_to_RGB(source, target, "Bradford")``.
+    Parameters
+    ----------
+    source, target
+        The spaces.
+
+    Returns
+    -------
+    (3, 3) ndarray
+        The identity between spaces of one basis (same primaries and white);
+        otherwise colour-science's ``matrix_RGB_to_RGB(source, target, "Bradford")``.
     """
     if source.basis and source.basis == target.basis and source.matrix is None:
         return np.eye(3)
@@ -404,6 +547,17 @@ def conversion_matrix(source: ColourSpace, target: ColourSpace) -> np.ndarray:
 
 
 def xy_from_xyz(xyz: np.ndarray) -> XY:
-    """CIE xy of an XYZ triple."""
+    """CIE xy of an XYZ triple.
+
+    Parameters
+    ----------
+    xyz : (3,) array_like
+        Tristimulus values (not all zero).
+
+    Returns
+    -------
+    tuple of float
+        ``(x, y)``.
+    """
     s = float(np.sum(xyz))
     return (float(xyz[0] / s), float(xyz[1] / s))

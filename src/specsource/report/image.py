@@ -207,9 +207,9 @@ def upsampling_report(linear: LinearImage, method: str = "jakob2019") -> dict[st
     OptionError
         If the working space has no spectral model (ACES2065-1).
     """
+    from specsource.colourspace.spaces import resolve_colourspace
     from specsource.errors import OptionError
     from specsource.spectra import upsample_coefficients
-    from specsource.spectra._colorimetry import resolve_colourspace
 
     try:
         space = resolve_colourspace(linear.working_space)

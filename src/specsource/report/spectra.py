@@ -290,10 +290,10 @@ def _check(
     need_file: bool,
 ) -> _Request:
     """Every option, before any work (in the order the command has always checked them)."""
+    from specsource.colourspace.spaces import resolve_colourspace
     from specsource.colourspace.spaces import working_space as working_space_named
     from specsource.config import build_config
     from specsource.spectra import UPSAMPLE_METHODS, upsample_coefficients
-    from specsource.spectra._colorimetry import resolve_colourspace
 
     given = given_options(options, SPECTRA_OPTIONS, "spectra")
     names: list[str] = []

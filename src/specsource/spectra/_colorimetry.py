@@ -6,10 +6,12 @@ method is exact:
 - CIE 1931 2° colour matching functions at 1 nm (colour-science's table),
   on the reference grid 360–780 nm (:data:`REFERENCE_WAVELENGTHS_NM`).  colour's
   tabulated CIE D65 stops at 780 nm, so colorimetry stops there too.
-- Each working colour space is its primaries (from colour-science) plus the
-  spectral power distribution of its white illuminant (CIE D65 for sRGB,
-  Rec.2020 and Display P3; the CIE D-series spectrum at the ACES white point for
-  ACEScg, as pbrt-v4 does).  The white point used in the RGB ↔ XYZ matrix is the
+- Each working colour space (those of
+  :data:`specsource.colourspace.spaces.SPECTRAL_WHITES`, named as
+  :func:`~specsource.colourspace.spaces.resolve_colourspace` accepts) is its
+  primaries (from colour-science) plus the spectral power distribution of its
+  white illuminant (CIE D65 for sRGB, Rec.2020 and Display P3; the CIE D-series
+  spectrum at the ACES white point for ACEScg, as pbrt-v4 does).  The white point used in the RGB ↔ XYZ matrix is the
   *integrated* illuminant, so a flat unit reflectance maps to RGB (1, 1, 1)
   exactly (pbrt-v4 convention); it differs from the rounded published xy by
   about 1e-5.
@@ -27,20 +29,19 @@ illuminant is extended with a constant, as colour-science extrapolates.
 
 from __future__ import annotations
 
-import re
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cache
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
+from specsource.colourspace._colour import import_colour
+from specsource.colourspace.spaces import SPECTRAL_WHITES, resolve_colourspace, working_space
 from specsource.errors import OptionError
-
-if TYPE_CHECKING:
-    from types import ModuleType
 
 __all__ = [
     "DEFAULT_WAVELENGTHS_NM",
@@ -51,13 +52,9 @@ __all__ = [
     "Colorimetry",
     "cmfs_at",
     "colorimetry",
-    "delta_E_2000",
     "illuminant_spd",
-    "import_colour",
     "interpolation_matrix",
     "quiet_colour",
-    "resolve_colourspace",
-    "xyz_to_lab",
 ]
 
 #: Wavelengths (nm) of the colorimetric forward model and of every round trip.
@@ -77,49 +74,19 @@ K_M_LM_PER_W: float = 683.0
 _OBSERVER = "CIE 1931 2 Degree Standard Observer"
 _D_SERIES = {"D50", "D55", "D60", "D65", "D75"}
 
-#: The working spaces spectra can be upsampled from: canonical name →
+def _spectral_colourspaces() -> dict[str, tuple[str, str]]:
+    out = {}
+    for name, white in SPECTRAL_WHITES.items():
+        colour_name = working_space(name).colour_name
+        assert colour_name is not None  # every working space is one of colour-science's
+        out[name] = (colour_name, white)
+    return out
+
+
+#: The working spaces spectra can be upsampled from (those of
+#: :data:`specsource.colourspace.spaces.SPECTRAL_WHITES`): canonical name →
 #: (colour-science colour space name, white illuminant).
-SPECTRAL_COLOURSPACES: dict[str, tuple[str, str]] = {
-    "sRGB": ("sRGB", "D65"),
-    "Rec.2020": ("ITU-R BT.2020", "D65"),
-    "ACEScg": ("ACEScg", "ACES"),
-    "Display P3": ("Display P3", "D65"),
-}
-
-_ALIASES = {
-    "srgb": "sRGB",
-    "rec709": "sRGB",
-    "bt709": "sRGB",
-    "linearsrgb": "sRGB",
-    "linrec709": "sRGB",
-    "rec2020": "Rec.2020",
-    "bt2020": "Rec.2020",
-    "iturbt2020": "Rec.2020",
-    "linearrec2020": "Rec.2020",
-    "linrec2020": "Rec.2020",
-    "acescg": "ACEScg",
-    "ap1": "ACEScg",
-    "displayp3": "Display P3",
-    "p3": "Display P3",
-    "p3d65": "Display P3",
-    "linearp3d65": "Display P3",
-}
-
-
-def import_colour() -> ModuleType:
-    """Import colour-science, silencing only its "Matplotlib not available" notice.
-
-    Returns
-    -------
-    module
-        The ``colour`` package.
-    """
-    with warnings.catch_warnings():
-        warnings.filterwarnings(
-            "ignore", message=r'.*"Matplotlib" related API features are not available'
-        )
-        import colour
-    return colour
+SPECTRAL_COLOURSPACES: dict[str, tuple[str, str]] = _spectral_colourspaces()
 
 
 #: colour-science runtime notices that are expected where we call it (spectral
@@ -133,7 +100,13 @@ BENIGN_COLOUR_WARNINGS = (
 
 @contextmanager
 def quiet_colour() -> Iterator[None]:
-    """Ignore colour-science's *benign* runtime notices (and only those) in a block."""
+    """Ignore colour-science's *benign* runtime notices (and only those) in a block.
+
+    Yields
+    ------
+    None
+        Inside the block, :data:`BENIGN_COLOUR_WARNINGS` are ignored.
+    """
     colour = import_colour()
     with warnings.catch_warnings():
         for message in BENIGN_COLOUR_WARNINGS:
@@ -141,37 +114,6 @@ def quiet_colour() -> Iterator[None]:
                 "ignore", message=message, category=colour.utilities.ColourRuntimeWarning
             )
         yield
-
-
-def resolve_colourspace(name: str) -> str:
-    """Return the canonical name of a working colour space.
-
-    Parameters
-    ----------
-    name
-        ``"sRGB"`` (also ``"Rec.709"``), ``"Rec.2020"``, ``"ACEScg"`` or
-        ``"Display P3"`` (also ``"P3"``, ``"P3-D65"``); case, dots, dashes and
-        spaces are ignored.
-
-    Returns
-    -------
-    str
-        A key of :data:`SPECTRAL_COLOURSPACES`.
-
-    Raises
-    ------
-    OptionError
-        For any other name; the message lists the valid ones.
-    """
-    if isinstance(name, str):
-        key = re.sub(r"[^a-z0-9]", "", name.lower())
-        if key in _ALIASES:
-            return _ALIASES[key]
-    raise OptionError(
-        "colourspace",
-        f"unknown working colour space {name!r}; expected one of "
-        f"{', '.join(SPECTRAL_COLOURSPACES)}",
-    )
 
 
 def interpolation_matrix(src_nm: np.ndarray, dst_nm: np.ndarray) -> np.ndarray:
@@ -211,10 +153,11 @@ def _cmfs_1nm() -> np.ndarray:
 
 
 @cache
-@cache
 def _cmf_table() -> tuple[np.ndarray, np.ndarray]:
+    """colour-science's 1 nm CMF table as stored, for :func:`cmfs_at` (it differs from
+    :func:`_cmfs_1nm`, the same table aligned by colour-science, by ≤ 2e-15)."""
     colour = import_colour()
-    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
+    cmfs = colour.MSDS_CMFS[_OBSERVER]
     wl = np.array(cmfs.wavelengths, np.float64)
     values = np.array(cmfs.values, np.float64)
     wl.flags.writeable = False
@@ -222,10 +165,18 @@ def _cmf_table() -> tuple[np.ndarray, np.ndarray]:
     return wl, values
 
 
-def cmfs_at(wavelengths_nm: Any) -> np.ndarray:
-    """CIE 1931 2° ``x̄, ȳ, z̄`` at any wavelengths, ``(..., 3)``.
+def cmfs_at(wavelengths_nm: npt.ArrayLike) -> np.ndarray:
+    """CIE 1931 2° ``x̄, ȳ, z̄`` at any wavelengths.
 
-    Linear interpolation of colour-science's 1 nm table (360–830 nm), 0 outside it.
+    Parameters
+    ----------
+    wavelengths_nm : array_like
+        Wavelengths (nm), any shape.
+
+    Returns
+    -------
+    (..., 3) ndarray
+        Linear interpolation of colour-science's 1 nm table (360–830 nm), 0 outside it.
     """
     wl, values = _cmf_table()
     lam = np.asarray(wavelengths_nm, np.float64)
@@ -341,7 +292,13 @@ class Colorimetry:
         return self.white_XYZ[:2] / np.sum(self.white_XYZ)
 
     def fingerprint(self) -> dict[str, Any]:
-        """The inputs that determine anything built from this colorimetry."""
+        """The inputs that determine anything built from this colorimetry.
+
+        Returns
+        -------
+        dict
+            Names → values (for :func:`~specsource.spectra._cache.input_key`).
+        """
         return {
             "colourspace": self.name,
             "illuminant": self.illuminant_name,
@@ -359,7 +316,7 @@ def colorimetry(colourspace: str = "sRGB") -> Colorimetry:
     Parameters
     ----------
     colourspace
-        Any name :func:`resolve_colourspace` accepts.
+        Any name :func:`~specsource.colourspace.spaces.resolve_colourspace` accepts.
 
     Returns
     -------
@@ -391,58 +348,4 @@ def colorimetry(colourspace: str = "sRGB") -> Colorimetry:
         white_XYZ=white,
         rgb_to_xyz=m,
         xyz_to_rgb=m_inv,
-    )
-
-
-def _f_lab(t: np.ndarray) -> np.ndarray:
-    d3 = (6.0 / 29.0) ** 3
-    return np.where(t > d3, np.cbrt(np.maximum(t, 0.0)), t * (841.0 / 108.0) + 4.0 / 29.0)
-
-
-def xyz_to_lab(XYZ: np.ndarray, white_XYZ: np.ndarray) -> np.ndarray:
-    """CIE 1976 L*a*b* (L* in 0–100) of XYZ relative to ``white_XYZ``.
-
-    Parameters
-    ----------
-    XYZ : (..., 3) array_like
-        Tristimulus values on the scale of ``white_XYZ``.
-    white_XYZ : (3,) array_like
-        Reference white.
-
-    Returns
-    -------
-    (..., 3) ndarray
-    """
-    f = _f_lab(np.asarray(XYZ, float) / np.asarray(white_XYZ, float))
-    return np.stack(
-        [
-            116.0 * f[..., 1] - 16.0,
-            500.0 * (f[..., 0] - f[..., 1]),
-            200.0 * (f[..., 1] - f[..., 2]),
-        ],
-        -1,
-    )
-
-
-def delta_E_2000(XYZ_a: np.ndarray, XYZ_b: np.ndarray, white_XYZ: np.ndarray) -> np.ndarray:
-    """CIEDE2000 colour difference (colour-science's implementation).
-
-    Parameters
-    ----------
-    XYZ_a, XYZ_b : (..., 3) array_like
-        Tristimulus values on the scale of ``white_XYZ``.
-    white_XYZ : (3,) array_like
-        Reference white of the CIELAB conversion.
-
-    Returns
-    -------
-    (...) ndarray
-        ΔE00, dimensionless (1 ≈ just noticeable).
-    """
-    colour = import_colour()
-    return np.asarray(
-        colour.difference.delta_E_CIE2000(
-            xyz_to_lab(XYZ_a, white_XYZ), xyz_to_lab(XYZ_b, white_XYZ)
-        ),
-        float,
     )

@@ -13,10 +13,13 @@ refinement step of the lookup.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
+from specsource.colourspace.colorimetry import LAB_MATRIX, lab_f_derivative, xyz_to_lab
 from specsource.spectra._colorimetry import Colorimetry
 
 __all__ = [
@@ -36,24 +39,79 @@ LAMBDA_MIN_NM = 360.0
 LAMBDA_MAX_NM = 780.0
 _SPAN = LAMBDA_MAX_NM - LAMBDA_MIN_NM
 
-# L*a*b* = _A_LAB @ f(XYZ / XYZn) - (16, 0, 0)
-_A_LAB = np.array([[0.0, 116.0, 0.0], [500.0, -500.0, 0.0], [0.0, 200.0, -200.0]])
-_D3 = (6.0 / 29.0) ** 3
+
+def sigmoid(x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``½ + x / (2 √(1 + x²))``, in (0, 1) for every finite x.
+
+    Parameters
+    ----------
+    x : ndarray
+        The polynomial's values.
+    out : ndarray, optional
+        Where to write the result (may be ``x``); default a new array.
+
+    Returns
+    -------
+    ndarray
+        ``out``, of the shape and dtype of ``x``.
+    """
+    s = np.multiply(x, x)
+    s += 1.0
+    np.sqrt(s, out=s)
+    out = s if out is None else out
+    np.divide(x, s, out=out)
+    out *= 0.5
+    out += 0.5
+    return out
 
 
-def sigmoid(x: np.ndarray) -> np.ndarray:
-    """``½ + x / (2 √(1 + x²))``, in (0, 1) for every finite x."""
-    return 0.5 + 0.5 * x / np.sqrt(1.0 + x * x)
+def quadratic(
+    c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, t: np.ndarray, out: np.ndarray | None = None
+) -> np.ndarray:
+    """The sigmoid's quadratic ``x = (c₀ t + c₁) t + c₂`` (Horner's scheme).
+
+    Parameters
+    ----------
+    c0, c1, c2 : ndarray
+        The coefficients, broadcast against ``t`` (``c[:, 0:1]``... for spectra on a
+        grid, ``c[:, 0]``... for one wavelength per colour).
+    t : ndarray
+        Normalised wavelengths (:func:`normalised_wavelength`).
+    out : ndarray, optional
+        Where to write the result; default a new array.
+
+    Returns
+    -------
+    ndarray
+        ``out``.
+    """
+    out = np.multiply(c0, t, out=out)
+    out += c1
+    out *= t
+    out += c2
+    return out
 
 
-def _t(wavelengths_nm: np.ndarray) -> np.ndarray:
-    return (np.asarray(wavelengths_nm, float) - LAMBDA_MIN_NM) / _SPAN
+def normalised_wavelength(wavelengths_nm: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """The quadratic's variable ``t = (λ − 360 nm) / (780 nm − 360 nm)``.
+
+    Parameters
+    ----------
+    wavelengths_nm : array_like
+        Wavelengths (nm).
+
+    Returns
+    -------
+    ndarray
+        ``t``, float64, of the same shape.
+    """
+    return (np.asarray(wavelengths_nm, np.float64) - LAMBDA_MIN_NM) / _SPAN
 
 
 def sigmoid_spectra(
-    coefficients: np.ndarray,
-    wavelengths_nm: np.ndarray,
-    dtype: np.dtype | type = np.float64,
+    coefficients: npt.ArrayLike,
+    wavelengths_nm: npt.ArrayLike,
+    dtype: npt.DTypeLike = np.float64,
 ) -> np.ndarray:
     """Evaluate sigmoid spectra on a wavelength grid.
 
@@ -72,18 +130,9 @@ def sigmoid_spectra(
         Values in (0, 1).
     """
     c = np.asarray(coefficients, dtype)
-    t = _t(wavelengths_nm).astype(dtype)
-    x = c[:, 0:1] * t
-    x += c[:, 1:2]
-    x *= t
-    x += c[:, 2:3]
-    tmp = np.multiply(x, x)
-    tmp += 1.0
-    np.sqrt(tmp, out=tmp)
-    np.divide(x, tmp, out=x)
-    x *= 0.5
-    x += 0.5
-    return x
+    t = normalised_wavelength(wavelengths_nm).astype(dtype)
+    x = quadratic(c[:, 0:1], c[:, 1:2], c[:, 2:3], t)
+    return sigmoid(x, out=x)
 
 
 def to_dimensional(c: np.ndarray) -> np.ndarray:
@@ -105,7 +154,18 @@ def to_dimensional(c: np.ndarray) -> np.ndarray:
 
 
 def to_dimensionless(coefficients_nm: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`to_dimensional`."""
+    """Colour-science's nm form → dimensionless coefficients (inverse of :func:`to_dimensional`).
+
+    Parameters
+    ----------
+    coefficients_nm : (..., 3) array_like
+        ``A, B, C`` with ``x = A λ² + B λ + C``, λ in nm.
+
+    Returns
+    -------
+    (..., 3) ndarray
+        ``c₀, c₁, c₂`` with ``x = c₀ t² + c₁ t + c₂``.
+    """
     d = np.asarray(coefficients_nm, float)
     A, B, C = d[..., 0], d[..., 1], d[..., 2]
     lo, s = LAMBDA_MIN_NM, _SPAN
@@ -113,7 +173,18 @@ def to_dimensionless(coefficients_nm: np.ndarray) -> np.ndarray:
 
 
 def grey_coefficients(v: np.ndarray) -> np.ndarray:
-    """Closed-form coefficients of the flat spectrum ``S = v`` (0 < v < 1), pbrt-v4's."""
+    """Closed-form coefficients of the flat spectrum ``S = v`` (pbrt-v4's).
+
+    Parameters
+    ----------
+    v : array_like
+        Values in (0, 1).
+
+    Returns
+    -------
+    (..., 3) ndarray
+        ``(0, 0, (v − ½) / √(v (1 − v)))``.
+    """
     v = np.asarray(v, float)
     c = np.zeros((*v.shape, 3))
     c[..., 2] = (v - 0.5) / np.sqrt(v * (1.0 - v))
@@ -149,6 +220,22 @@ class ForwardModel:
         (Catmull–Rom) interpolant of S against the 1 nm reference weights
         (``Wc = Pᵀ W``): a fourth-order approximation of the reference integral
         (ΔE76 ≤ 0.01 against it at 5 nm for colours of the sRGB cube).
+
+        Parameters
+        ----------
+        cm
+            The colorimetry (its 1 nm weights and white).
+        step_nm
+            Grid step: 1, or a divisor of the 360–780 nm span.
+
+        Returns
+        -------
+        ForwardModel
+
+        Raises
+        ------
+        ValueError
+            If ``step_nm`` does not divide the span.
         """
         wl1 = cm.wavelengths_nm
         if step_nm == 1.0:
@@ -158,18 +245,38 @@ class ForwardModel:
             if wl[-1] != wl1[-1]:
                 raise ValueError(f"step_nm={step_nm} does not divide {wl1[0]}–{wl1[-1]} nm")
             W = _catmull_rom_matrix(wl, wl1).T @ cm.weights
-        t = _t(wl)
+        t = normalised_wavelength(wl)
         T = np.stack([t * t, t, np.ones_like(t)])
         TW = (T[:, :, None] * W[None, :, :]).transpose(1, 0, 2).reshape(len(wl), 9)
         return cls(T=T, W=W, TW=TW, white=np.array(cm.white_XYZ))
 
     def xyz(self, c: np.ndarray) -> np.ndarray:
-        """XYZ of the sigmoid spectra of coefficients ``c`` (n, 3)."""
-        return _spectra(c @ self.T) @ self.W
+        """XYZ of sigmoid spectra.
+
+        Parameters
+        ----------
+        c : (n, 3) ndarray
+            Dimensionless coefficients.
+
+        Returns
+        -------
+        (n, 3) ndarray
+        """
+        return sigmoid(c @ self.T) @ self.W
 
     def lab(self, XYZ: np.ndarray) -> np.ndarray:
-        """CIELAB relative to :attr:`white`."""
-        return _lab(XYZ, self.white)
+        """CIELAB relative to :attr:`white`.
+
+        Parameters
+        ----------
+        XYZ : (n, 3) ndarray
+            Tristimulus values on the scale of :attr:`white`.
+
+        Returns
+        -------
+        (n, 3) ndarray
+        """
+        return xyz_to_lab(XYZ, self.white)
 
 
 def _catmull_rom_matrix(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
@@ -193,31 +300,6 @@ def _catmull_rom_matrix(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     for k in range(4):
         np.add.at(P, (rows, np.clip(j - 1 + k, 0, n - 1)), w[:, k])
     return P
-
-
-def _spectra(x: np.ndarray) -> np.ndarray:
-    s = np.multiply(x, x)
-    s += 1.0
-    np.sqrt(s, out=s)
-    np.divide(x, s, out=s)
-    s *= 0.5
-    s += 0.5
-    return s
-
-
-def _lab(XYZ: np.ndarray, white: np.ndarray) -> np.ndarray:
-    t = XYZ / white
-    f = np.where(t > _D3, np.cbrt(np.maximum(t, 0.0)), t * (841.0 / 108.0) + 4.0 / 29.0)
-    lab = f @ _A_LAB.T
-    lab[:, 0] -= 16.0
-    return lab
-
-
-def _dlab_dxyz(XYZ: np.ndarray, white: np.ndarray) -> np.ndarray:
-    """d f(XYZ/white) / d XYZ, diagonal, (n, 3)."""
-    t = XYZ / white
-    d = np.where(t > _D3, 1.0 / (3.0 * np.cbrt(np.maximum(t, 1e-300)) ** 2), 841.0 / 108.0)
-    return d / white
 
 
 def _solve3(J: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -287,23 +369,33 @@ def gauss_newton(
     n = len(c)
     tol = np.broadcast_to(np.asarray(tolerance, float), (n,))
     err = np.empty(n)
-    slices = [slice(s, min(n, s + chunk)) for s in range(0, n, chunk)]
 
     def work(sl: slice) -> None:
         c[sl], err[sl] = _gn_chunk(
             lab_target[sl], c[sl], model, iterations, tol[sl], c_max, halvings
         )
 
+    _for_chunks(n, chunk, work)
+    return c, err
+
+
+def _for_chunks(n: int, chunk: int, work: Callable[[slice], None]) -> None:
+    """Call ``work`` on consecutive slices of ``chunk`` of ``n`` items, on threads if several.
+
+    NumPy releases the GIL in its loops, so threads share the cores (at most 8, those
+    this process may run on); the slices are disjoint, so the results do not depend on
+    the number of threads.
+    """
+    slices = [slice(s, min(n, s + chunk)) for s in range(0, n, chunk)]
     workers = min(len(slices), _workers())
     if workers <= 1:
         for sl in slices:
             work(sl)
-    else:  # numpy releases the GIL in its loops: threads share the cores
-        from concurrent.futures import ThreadPoolExecutor
+        return
+    from concurrent.futures import ThreadPoolExecutor
 
-        with ThreadPoolExecutor(workers) as pool:
-            list(pool.map(work, slices))
-    return c, err
+    with ThreadPoolExecutor(workers) as pool:
+        list(pool.map(work, slices))
 
 
 def _workers() -> int:
@@ -319,8 +411,8 @@ def _workers() -> int:
 def _gn_chunk(lab_t, c, model, iterations, tol, c_max, halvings):
     T, W, TW, white = model.T, model.W, model.TW, model.white
     x = c @ T
-    XYZ = _spectra(x) @ W
-    res = _lab(XYZ, white) - lab_t
+    XYZ = sigmoid(x) @ W
+    res = xyz_to_lab(XYZ, white) - lab_t
     r2 = np.einsum("ni,ni->n", res, res)
     active = r2 > tol * tol
     for _ in range(iterations):
@@ -336,8 +428,8 @@ def _gn_chunk(lab_t, c, model, iterations, tol, c_max, halvings):
         dS *= q
         dS *= 0.5
         JX = (dS @ TW).reshape(-1, 3, 3)  # [n, k (coefficient), a (XYZ)]
-        dfx = _dlab_dxyz(XYZ[idx], white)
-        J = np.einsum("ij,nj,nkj->nik", _A_LAB, dfx, JX)
+        dfx = lab_f_derivative(XYZ[idx], white)
+        J = np.einsum("ij,nj,nkj->nik", LAB_MATRIX, dfx, JX)
         step = _solve3(J, res[idx])
         ca = c[idx]
         r2a = r2[idx]
@@ -346,14 +438,10 @@ def _gn_chunk(lab_t, c, model, iterations, tol, c_max, halvings):
         accepted = np.zeros(idx.size, bool)
         for _h in range(halvings + 1):
             t_idx = np.flatnonzero(todo)
-            cn = ca[t_idx] - alpha[t_idx, None] * step[t_idx]
-            m = np.max(np.abs(cn), -1)
-            over = m > c_max
-            if over.any():
-                cn[over] *= (c_max / m[over])[:, None]
+            cn = _clamp(ca[t_idx] - alpha[t_idx, None] * step[t_idx], c_max)
             xn = cn @ T
-            XYZn = _spectra(xn) @ W
-            resn = _lab(XYZn, white) - lab_t[idx[t_idx]]
+            XYZn = sigmoid(xn) @ W
+            resn = xyz_to_lab(XYZn, white) - lab_t[idx[t_idx]]
             r2n = np.einsum("ni,ni->n", resn, resn)
             good = r2n < r2a[t_idx]
             g_loc = t_idx[good]
@@ -410,22 +498,12 @@ def refine(
     (n, 3) ndarray
     """
     out = np.array(c, float, copy=True)
-    n = len(out)
-    slices = [slice(s, min(n, s + chunk)) for s in range(0, n, chunk)]
 
     def work(sl: slice) -> None:
         for _ in range(steps):
             out[sl] = _refine_block(lab_target[sl], out[sl], model, c_max)
 
-    workers = min(len(slices), _workers())
-    if workers <= 1:
-        for sl in slices:
-            work(sl)
-    else:
-        from concurrent.futures import ThreadPoolExecutor
-
-        with ThreadPoolExecutor(workers) as pool:
-            list(pool.map(work, slices))
+    _for_chunks(len(out), chunk, work)
     return out
 
 
@@ -452,9 +530,9 @@ def _refine_block(lab_t, c, model: ForwardModel, c_max: float) -> np.ndarray:
     S *= q
     S *= 0.5
     JX = (S @ TW).reshape(-1, 3, 3)
-    res = _lab(XYZ, white) - lab_t
+    res = xyz_to_lab(XYZ, white) - lab_t
     r2 = np.einsum("ni,ni->n", res, res)
-    J = np.einsum("ij,nj,nkj->nik", _A_LAB, _dlab_dxyz(XYZ, white), JX)
+    J = np.einsum("ij,nj,nkj->nik", LAB_MATRIX, lab_f_derivative(XYZ, white), JX)
     step = _solve3(J, res)
     best = c.copy()
     todo = np.ones(len(c), bool)

@@ -21,13 +21,14 @@ temporary name, then renamed).
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.errors import OptionError, SpecsourceError
+from specsource.spectra._cache import atomic_file
 
 __all__ = ["channel_name", "write_spectral_exr"]
 
@@ -53,13 +54,13 @@ def channel_name(wavelength_nm: float, layer: str = "S0") -> str:
 
 
 def write_spectral_exr(
-    rgb: Any,
+    rgb: npt.ArrayLike,
     path: str | os.PathLike[str],
     *,
     method: str = "jakob2019",
     colourspace: str = "sRGB",
     mode: str = "emission",
-    wavelengths_nm: Any = None,
+    wavelengths_nm: npt.ArrayLike | None = None,
     white_luminance_cd_m2: float | None = 100.0,
     illuminant: str | None = None,
     half: bool = False,
@@ -107,8 +108,8 @@ def write_spectral_exr(
     """
     import OpenEXR
 
-    from specsource.spectra import upsample_coefficients
-    from specsource.spectra._colorimetry import colorimetry, resolve_colourspace
+    from specsource.spectra._colorimetry import colorimetry
+    from specsource.spectra.upsampling import upsample_coefficients
 
     img = np.asarray(rgb)
     if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] == 0 or img.shape[1] == 0:
@@ -156,7 +157,7 @@ def write_spectral_exr(
     preview = np.asarray(img, np.float32)
     for i, c in enumerate("RGB"):
         channels[c] = np.ascontiguousarray(preview[:, :, i], dtype)
-    cm = colorimetry(resolve_colourspace(colourspace))
+    cm = colorimetry(colourspace)
     white = cm.white_xy
     header: dict[str, Any] = {
         "compression": getattr(OpenEXR, f"{compression.upper()}_COMPRESSION"),
@@ -170,13 +171,6 @@ def write_spectral_exr(
     out = Path(path)
     if not out.parent.is_dir():
         raise SpecsourceError(f"{out}: directory {out.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp.exr", dir=out.parent)
-    os.close(fd)
-    try:
+    with atomic_file(out, ".tmp.exr") as tmp:
         OpenEXR.File(dict(header), dict(channels)).write(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return out

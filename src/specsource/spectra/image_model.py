@@ -88,8 +88,8 @@ def upsample_image(
     OptionError
         ``--working-space`` without a spectral model, or a method/interpretation mismatch.
     """
-    from specsource.spectra import upsample_coefficients
-    from specsource.spectra._colorimetry import resolve_colourspace
+    from specsource.colourspace.spaces import resolve_colourspace
+    from specsource.spectra.upsampling import upsample_coefficients
 
     mask = np.asarray(mask, bool)
     flat = np.asarray(rgb, np.float64).reshape(-1, 3).copy()

@@ -58,22 +58,30 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
+from specsource.colourspace.colorimetry import delta_E_2000, xyz_to_lab
+from specsource.colourspace.spaces import resolve_colourspace
 from specsource.errors import OptionError
 from specsource.spectra._base import (
+    MODES,
     Request,
     SpectralCoefficients,
+    UpsampleMethod,
     UpsampleReport,
     begin_request,
 )
 from specsource.spectra._cache import cache_dir, input_key, load_npz, save_npz
-from specsource.spectra._colorimetry import Colorimetry, colorimetry, delta_E_2000
+from specsource.spectra._colorimetry import SPECTRAL_COLOURSPACES, Colorimetry, colorimetry
 from specsource.spectra._sigmoid import (
     LAMBDA_MAX_NM,
     LAMBDA_MIN_NM,
     ForwardModel,
     gauss_newton,
     grey_coefficients,
+    normalised_wavelength,
+    quadratic,
+    sigmoid,
     to_dimensional,
     to_dimensionless,
 )
@@ -83,6 +91,7 @@ __all__ = [
     "DEFAULT_EMISSION_TABLE_SIZE",
     "DEFAULT_TABLE_SIZE",
     "EMISSION_MAX",
+    "JAKOB2019",
     "Jakob2019Table",
     "SigmoidCoefficients",
     "build_jakob2019_table",
@@ -182,11 +191,25 @@ class Jakob2019Table:
     key: str
     build_seconds: float = 0.0
     lightness: np.ndarray | None = field(default=None, repr=False)
+    _node_planes: tuple[np.ndarray, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.kind == "reflectance" and self.lightness is None:
             object.__setattr__(self, "lightness", lightness_scale(self.size))
         object.__setattr__(self, "_node_planes", _planes(self.coefficients))
+
+    @property
+    def levels(self) -> np.ndarray:
+        """Reflectance table: :attr:`lightness`, the maximum component of each level.
+
+        Raises
+        ------
+        OptionError
+            For an emission table, which has no levels.
+        """
+        if self.lightness is None:
+            raise OptionError("table", "an emission table has no lightness levels")
+        return self.lightness
 
     @property
     def worst_residual(self) -> float:
@@ -198,7 +221,7 @@ class Jakob2019Table:
         """Memory of the coefficients (bytes)."""
         return int(self.coefficients.nbytes)
 
-    def lookup(self, rgb: Any) -> np.ndarray:
+    def lookup(self, rgb: npt.ArrayLike) -> np.ndarray:
         """Interpolated coefficients, as colour-science's ``RGB_to_coefficients``.
 
         Parameters
@@ -215,16 +238,21 @@ class Jakob2019Table:
         a = np.asarray(rgb, float)
         flat = a.reshape(-1, 3)
         if self.kind == "reflectance":
-            out = _lookup_3d(self.coefficients, self.lightness, flat, self._node_planes)
+            out = _lookup_3d(self.coefficients, self.levels, flat, self._node_planes)
         else:
             out = _lookup_2d(self.coefficients, flat, self._node_planes)
         return out.reshape(a.shape)
 
     def to_colour(self) -> Any:
-        """This reflectance table as a ``colour.recovery.LUT3D_Jakob2019`` (via .coeff)."""
+        """This reflectance table as colour-science's lookup table (via a .coeff file).
+
+        Returns
+        -------
+        colour.recovery.LUT3D_Jakob2019
+        """
         import tempfile
 
-        from specsource.spectra._colorimetry import import_colour
+        from specsource.colourspace._colour import import_colour
 
         colour = import_colour()
         with tempfile.TemporaryDirectory() as d:
@@ -290,8 +318,6 @@ class Jakob2019Table:
         if not np.allclose(scale, lightness_scale(size), atol=1e-6):
             raise OptionError("table", f"{path}: lightness scale is not smoothstep²")
         coeffs = to_dimensionless(values[size:].reshape(3, size, size, size, 3))
-        from specsource.spectra._colorimetry import resolve_colourspace
-
         return cls(
             kind="reflectance",
             colourspace=resolve_colourspace(colourspace),
@@ -469,12 +495,12 @@ def build_jakob2019_table(
             target, levels[1:].reshape(-1, 3), fine, 10, _tolerance(target), _C_MAX
         )
         levels[1:] = polished.reshape(size - 1, ncol, 3)
-        residual = np.zeros((size, ncol))
-        residual[1:] = err.reshape(size - 1, ncol)
+        node_err = np.zeros((size, ncol))
+        node_err[1:] = err.reshape(size - 1, ncol)
         # level 0 (black) is never interpolated by this package; keep level 1
         levels[0] = levels[1]
-        coeffs = levels.reshape(size, 3, size, size, 3).transpose(1, 0, 2, 3, 4)
-        residual = residual.reshape(size, 3, size, size).transpose(1, 0, 2, 3)
+        coeffs: np.ndarray = levels.reshape(size, 3, size, size, 3).transpose(1, 0, 2, 3, 4)
+        residual: np.ndarray = node_err.reshape(size, 3, size, size).transpose(1, 0, 2, 3)
     else:
         c = np.zeros((ncol, 3))  # S = 1/2: the grey at the slice
         steps = 8
@@ -510,8 +536,24 @@ def _file_name(cs: str, kind: str, size: int) -> str:
     return f"jakob2019_{_slug(cs)}_{kind}{size}.npz"
 
 
-def save_table(table: Jakob2019Table, path: str | Path, dtype: Any = np.float64) -> Path:
-    """Save a table as ``.npz`` (coefficients in ``dtype``), atomically, with its key."""
+def save_table(
+    table: Jakob2019Table, path: str | Path, dtype: npt.DTypeLike = np.float64
+) -> Path:
+    """Save a table as ``.npz``, atomically, with its key.
+
+    Parameters
+    ----------
+    table
+        The table.
+    path
+        Destination ``.npz`` (its directory is created).
+    dtype
+        Precision of the stored coefficients (the residuals are stored as float16).
+
+    Returns
+    -------
+    pathlib.Path
+    """
     meta = {
         "key": table.key,
         "kind": table.kind,
@@ -528,7 +570,20 @@ def save_table(table: Jakob2019Table, path: str | Path, dtype: Any = np.float64)
 
 
 def load_table(path: str | Path, key: str | None = None) -> Jakob2019Table | None:
-    """Read a table saved by :func:`save_table`; ``None`` if missing or of another key."""
+    """Read a table saved by :func:`save_table`.
+
+    Parameters
+    ----------
+    path
+        The ``.npz``.
+    key
+        If given, the file's key must equal it.
+
+    Returns
+    -------
+    Jakob2019Table or None
+        ``None`` if the file is missing, unreadable or of another key.
+    """
     got = load_npz(Path(path), key)
     if got is None:
         return None
@@ -545,7 +600,22 @@ def load_table(path: str | Path, key: str | None = None) -> Jakob2019Table | Non
 
 
 def packaged_table_path(colourspace: str, kind: str, size: int) -> Path:
-    """Where a table shipped inside the package would be."""
+    """Where a table shipped inside the package would be.
+
+    Parameters
+    ----------
+    colourspace
+        Canonical working colour space.
+    kind
+        ``"reflectance"`` or ``"emission"``.
+    size
+        Nodes per axis.
+
+    Returns
+    -------
+    pathlib.Path
+        In ``specsource/spectra/data`` (the file need not exist).
+    """
     return Path(str(resources.files("specsource.spectra") / "data")) / _file_name(
         colourspace, kind, size
     )
@@ -634,35 +704,21 @@ class SigmoidCoefficients(SpectralCoefficients):
         return int(self.coefficients.nbytes + self.scale.nbytes)
 
     def _prepare(self, wavelengths_nm: np.ndarray, factor: np.ndarray | None) -> Any:
-        t = (np.asarray(wavelengths_nm, float) - LAMBDA_MIN_NM) / (LAMBDA_MAX_NM - LAMBDA_MIN_NM)
-        return t.astype(self.dtype), factor
+        return normalised_wavelength(wavelengths_nm).astype(self.dtype), factor
 
     def _fill(self, ctx: Any, rows: slice | np.ndarray, out: np.ndarray) -> None:
         t, factor = ctx
         c = self.coefficients[rows]
-        x = out
-        np.multiply(c[:, 0:1], t, out=x)
-        x += c[:, 1:2]
-        x *= t
-        x += c[:, 2:3]
-        tmp = np.multiply(x, x)
-        tmp += 1.0
-        np.sqrt(tmp, out=tmp)
-        np.divide(x, tmp, out=x)
-        x *= 0.5
-        x += 0.5
-        x *= self.scale[rows][:, None]
+        sigmoid(quadratic(c[:, 0:1], c[:, 1:2], c[:, 2:3], t, out=out), out=out)
+        out *= self.scale[rows][:, None]
         if factor is not None:
-            x *= factor
+            out *= factor
 
     def _base_pairs(self, wavelengths_nm: np.ndarray, idx: np.ndarray) -> np.ndarray:
         dt = self.dtype
-        t = (
-            (np.asarray(wavelengths_nm, float) - LAMBDA_MIN_NM) / (LAMBDA_MAX_NM - LAMBDA_MIN_NM)
-        ).astype(dt)
+        t = normalised_wavelength(wavelengths_nm).astype(dt)
         c = self.coefficients[idx].astype(dt, copy=False)
-        x = (c[:, 0] * t + c[:, 1]) * t + c[:, 2]
-        s = 0.5 + 0.5 * x / np.sqrt(1.0 + x * x)
+        s = sigmoid(quadratic(c[:, 0], c[:, 1], c[:, 2], t))
         return (s * self.scale[idx].astype(dt, copy=False)).astype(dt, copy=False)
 
 
@@ -670,13 +726,13 @@ _DARK_MODES = ("scaled", "table")
 
 
 def upsample_jakob2019(
-    rgb: Any,
+    rgb: npt.ArrayLike,
     *,
     colourspace: str = "sRGB",
     mode: str = "emission",
     illuminant: str | None = None,
     white_luminance_cd_m2: float | None = None,
-    dtype: Any = None,
+    dtype: npt.DTypeLike | None = None,
     refine: int = 0,
     table_size: int | None = None,
     slice_size: int | None = None,
@@ -745,9 +801,7 @@ def upsample_jakob2019(
     -------
     SigmoidCoefficients
     """
-    req = begin_request(
-        "jakob2019", rgb, colourspace, mode, illuminant, white_luminance_cd_m2, dtype
-    )
+    req = begin_request(JAKOB2019, rgb, colourspace, mode, illuminant, white_luminance_cd_m2, dtype)
     if (
         isinstance(refine, bool)
         or not isinstance(refine, (int, np.integer))
@@ -761,6 +815,8 @@ def upsample_jakob2019(
     cs = req.colorimetry.name
     if table is not None and table.colourspace != cs:
         raise OptionError("table", f"a table for {table.colourspace}; expected one for {cs}")
+    slice_table: Jakob2019Table | None
+    cube_table: Jakob2019Table | None
     if req.mode == "emission":
         if table is not None and table.kind != "emission":
             raise OptionError("table", f"a {table.kind} table; emission needs an emission table")
@@ -799,18 +855,29 @@ def upsample_jakob2019(
         float(delta_E_threshold),
         [t for t in (slice_table, cube_table) if t is not None],
     )
-    return SigmoidCoefficients(
-        method="jakob2019",
-        colourspace=cs,
-        mode=req.mode,
-        pixel_shape=req.pixel_shape,
-        dtype=req.dtype,
-        illuminant=req.illuminant,
-        radiance_scale=req.radiance_scale,
-        report=report,
-        coefficients=coeffs.astype(req.dtype),
-        scale=scale.astype(req.dtype),
+    return SigmoidCoefficients.from_request(
+        req, report, coefficients=coeffs.astype(req.dtype), scale=scale.astype(req.dtype)
     )
+
+
+#: The registry entry of :func:`upsample_jakob2019`.
+JAKOB2019 = UpsampleMethod(
+    name="jakob2019",
+    function=upsample_jakob2019,
+    options=(
+        "refine",
+        "table_size",
+        "slice_size",
+        "refine_step_nm",
+        "dark",
+        "check_gamut",
+        "delta_E_threshold",
+        "table",
+    ),
+    modes=MODES,
+    colourspaces=tuple(SPECTRAL_COLOURSPACES),
+    summary="Jakob & Hanika 2019 sigmoid table: smooth, bounded, scale-exact emission",
+)
 
 
 _CHUNK = 1 << 16
@@ -846,7 +913,7 @@ def _coefficients(
         if table.kind == "emission":
             s = 2.0 * vmax[idx]
         else:  # below the first non-zero level: that level's spectrum, scaled
-            level1 = table.lightness[1]
+            level1 = table.levels[1]
             s = np.minimum(vmax[idx] / level1, 1.0)
         scale[idx] = s
         for a in range(0, idx.size, _CHUNK):
@@ -867,17 +934,9 @@ def _report(
     threshold: float,
     tables: list[Jakob2019Table],
 ) -> UpsampleReport:
-    n = len(coeffs)
-    base = {
-        "method": "jakob2019",
-        "colourspace": req.colorimetry.name,
-        "mode": req.mode,
-        "n_pixels": n,
-    }
     worst_node = max(t.worst_residual for t in tables) if tables else 0.0
     if not check:
-        return UpsampleReport(
-            **base,
+        return req.report(
             delta_E_threshold=threshold,
             notes=(f"gamut not checked; worst table node ΔE76 {worst_node:.2g}",),
         )
@@ -894,7 +953,7 @@ def _report(
         if req.mode == "emission":  # chromaticity at Y = 1: scale-free
             yw = np.where(want[:, 1] > 0, want[:, 1], 1.0)[:, None]
             got, want = got / yw, want / yw
-        return delta_E_2000(got, want, white)
+        return delta_E_2000(xyz_to_lab(got, white), xyz_to_lab(want, white))
 
     live = np.flatnonzero(scale > 0)
     worst = 0.0
@@ -912,8 +971,7 @@ def _report(
     note = "ΔE00 against the 1 nm reference (screened with a 5 nm quadrature)"
     if req.mode == "emission":
         note += ", after normalising to Y = 1"
-    return UpsampleReport(
-        **base,
+    return req.report(
         n_unreachable=count,
         worst_delta_E=worst,
         delta_E_threshold=threshold,

@@ -12,14 +12,15 @@ from __future__ import annotations
 import itertools
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from specsource.errors import OptionError, SpecsourceError
+from specsource.spectra._cache import atomic_file
 
 __all__ = ["plot_pixel_spectra"]
 
@@ -104,19 +105,19 @@ def _display_colour(rgb: np.ndarray, colourspace: str) -> np.ndarray:
 
 
 def plot_pixel_spectra(
-    rgb: Any,
+    rgb: npt.ArrayLike,
     pixels: Sequence[tuple[int, int]],
     path: str | os.PathLike[str],
     *,
     methods: Sequence[str] = ("jakob2019",),
     colourspace: str = "sRGB",
     mode: str = "emission",
-    wavelengths_nm: Any = None,
+    wavelengths_nm: npt.ArrayLike | None = None,
     normalise: bool = False,
     title: str | None = None,
     size_px: tuple[int, int] = (960, 560),
     method_options: dict[str, dict[str, Any]] | None = None,
-    reference: dict[str, tuple[Any, Any]] | None = None,
+    reference: dict[str, tuple[npt.ArrayLike, ...]] | None = None,
     ylabel: str | None = None,
 ) -> Path:
     """Plot the spectra that methods recover for chosen pixels; write a PNG.
@@ -169,7 +170,7 @@ def plot_pixel_spectra(
     """
     import OpenImageIO as oiio
 
-    from specsource.spectra import UPSAMPLE_METHODS, upsample_coefficients
+    from specsource.spectra.upsampling import UPSAMPLE_METHODS, upsample_coefficients
 
     img = np.asarray(rgb, float)
     if img.ndim != 3 or img.shape[2] != 3:
@@ -283,18 +284,9 @@ def plot_pixel_spectra(
     oiio.ImageBufAlgo.copy(png, buf, oiio.UINT8)
     # atomically: a temporary name with the same suffix (OpenImageIO picks the format from
     # it), then a rename; nothing is left behind on failure
-    fd, tmp = tempfile.mkstemp(
-        prefix=out.name + ".", suffix=".tmp" + (out.suffix or ".png"), dir=out.parent
-    )
-    os.close(fd)
-    try:
+    with atomic_file(out, ".tmp" + (out.suffix or ".png")) as tmp:
         if not png.write(tmp, oiio.UINT8) or png.has_error:
             raise SpecsourceError(
                 f"{out}: cannot write the PNG ({png.geterror() or oiio.geterror()})"
             )
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return out
