@@ -5,9 +5,7 @@ The top level is light: heavy modules load on first use of a name.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
+from specsource._lazy import lazy_exports
 from specsource._version import __version__
 
 __all__ = [
@@ -54,13 +52,4 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'specsource' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, __all__)

@@ -26,8 +26,7 @@ in ``benchmarks/`` (``bench_settings.py``, ``bench_convert.py``, ``bench_render.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from specsource._lazy import lazy_exports
 
 __all__ = [
     "ROW_FIELDS",
@@ -52,13 +51,4 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'specsource.bench' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, __all__)

@@ -22,8 +22,7 @@ Names load on first use, so ``import specsource.colourspace`` stays light.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from specsource._lazy import lazy_exports
 
 __all__ = [
     "WORKING_SPACES",
@@ -50,13 +49,4 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'specsource.colourspace' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, __all__)

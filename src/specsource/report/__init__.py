@@ -16,8 +16,7 @@ one ``convert``'s spectral mode would use.  Names load on first use.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from specsource._lazy import lazy_exports
 
 __all__ = [
     "INFO_KEYS",
@@ -44,13 +43,4 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'specsource.report' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, __all__)

@@ -7,7 +7,7 @@ from typing import Any
 
 from specsource.errors import OptionError
 
-__all__ = ["given_options"]
+__all__ = ["given_options", "group_options"]
 
 
 def given_options(
@@ -40,3 +40,18 @@ def given_options(
         if value is not None:
             out[name] = value
     return out
+
+
+def group_options(group: str, *, exclude: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """The option names of one :class:`~specsource.config.ConvertConfig` group, in table order.
+
+    Parameters
+    ----------
+    group
+        ``"colour"``, ``"upsampling"``... (:data:`specsource.options.OPTIONS`).
+    exclude
+        Names to leave out.
+    """
+    from specsource.options import OPTIONS
+
+    return tuple(o.name for o in OPTIONS if o.group == group and o.name not in exclude)

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from specsource.report._options import given_options
+from specsource.report._options import given_options, group_options
 
 if TYPE_CHECKING:
     from specsource.colourspace.linearisation import LinearImage
@@ -49,15 +49,7 @@ INFO_KEYS = (
 )
 
 #: The options :func:`image_info` takes by name (those of the decode and linearise stages).
-IMAGE_OPTIONS = (
-    "layer",
-    "colourspace",
-    "working-space",
-    "nan",
-    "gamut",
-    "white-luminance",
-    "exposure",
-)
+IMAGE_OPTIONS = ("layer", *group_options("colour"))
 
 
 def image_info(

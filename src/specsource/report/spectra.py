@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from specsource.errors import OptionError
-from specsource.report._options import given_options
+from specsource.report._options import given_options, group_options
 
 if TYPE_CHECKING:
     from specsource.config import ConvertConfig
@@ -54,16 +54,9 @@ MAX_WAVELENGTHS = 5000
 #: The options :func:`pixel_spectra` and :func:`write_spectra` take by name: those of
 #: ``convert``'s decode, linearise and upsample stages, and its wavelength range.
 SPECTRA_OPTIONS = (
-    "refine",
-    "interpretation",
-    "illuminant",
+    *group_options("upsampling", exclude=("method",)),
     "wavelength-range",
-    "colourspace",
-    "working-space",
-    "nan",
-    "gamut",
-    "white-luminance",
-    "exposure",
+    *group_options("colour"),
     "layer",
 )
 
