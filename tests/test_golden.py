@@ -1,7 +1,9 @@
 """Byte identity across refactors: fixed-seed outputs of every writing command, as sha256.
 
-The hashes were taken before the staged-pipeline refactor (issue 10); a change that alters
-any of them changes what users get for a fixed seed and must say so in docs/changelog.md.
+The hashes were taken before the staged-pipeline refactor (issue 10) and retaken when ray
+generation became partition-free (counter-based random numbers and a Feistel file order,
+docs/changelog.md); a change that alters any of them changes what users get for a fixed
+seed and must say so in docs/changelog.md.
 """
 
 from __future__ import annotations
@@ -72,16 +74,16 @@ CONVERT_CASES: dict[str, tuple[list[str], str]] = {
 }
 
 GOLDEN: dict[str, str] = {
-    "rgb3-npy": "7e72f960adb66db3d659468e3f3124f504e9855fa985aa3839592f2272066e79",
-    "rgb3-tracepro": "f1fab4b5042a37ab5047858154b796466785ebd76c72e6781c3a1a2f3446f8f7",
-    "rgb3-zemax": "2a97ba34d783ff851c4d026a25274d26f19b0e3f88105585579d7e812973f577",
+    "rgb3-npy": "2a1411fb30249a8acd7fe7f315ce27448a533db02cf26c3b2c1365d6f1eafff1",
+    "rgb3-tracepro": "e0d0b13731362213f214fd75b2c01eae8d95e2fcc19d8ebd9ea0e069f1f196a2",
+    "rgb3-zemax": "dd16dffc3655cffa58bed5cc1f4e46b6ff46f684bb91f999c89f1a4ab8c66bbd",
     "spectra-exr": "e91eacc187ad4ee0be43f51968e20eb34923dad3e03a4333c32e5de618a46665",
-    "spectral-auto-lighttools": "5c3ef98ddfd07295f2a26793ae5e09cac93943ae9b2f416eefd8caa7d3bc0ea5",
-    "spectral-bands-tm25": "16d11092ef8f96505dc58d06e5be6e997f0066bfa41ba543fd407b34e07b6c73",
-    "spectral-continuous-zemax": "ce31e05d35daa12b15954c536ddc4e7d27414554a516147fe11d233ea992e4a7",
-    "spectral-otsu-rect-zemax": "029dc20f144c30f19cfaa0638c7986ed3291c1575d73da24154c86b929159c5e",
-    "spectral-photometric-tracepro": "e0f4f5e1ec928c1d8bb827bc2cf461731c05bb38118a6f55a4e6773b35a9389c",
-    "spectral-reflectance-npy": "f0ed15caa94f08f12c4b096aa66481ac18a0ed7ba44711e2af4f7f14ff887794",
+    "spectral-auto-lighttools": "928182dc66a6850560f9531ddd87b651beb9f3f6c3224c1dc92355157c2f6227",
+    "spectral-bands-tm25": "1e89f0eddc79898cfcfe80758c09d367c6ca63b7f6adcf2f8d9d54822e597e3a",
+    "spectral-continuous-zemax": "1aa9ad958f9075e6b36d4e7ce6beb2ca98a2b844f329365528a50bf156153063",
+    "spectral-otsu-rect-zemax": "bacdefe02acaf88339c8a865b9b1f64516769187a56ea37b747ea86866cf2c3d",
+    "spectral-photometric-tracepro": "321460de5833d9b261a47aae98ce614ad125f6cf9be666098fba97e8f9f789eb",
+    "spectral-reflectance-npy": "fa146dc5f5f589f0179887273e5f95419ba8cb94bf361a722cfe2fb7c0c90b47",
 }
 
 

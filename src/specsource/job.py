@@ -3,7 +3,7 @@
 A job runs the stages of ``DESIGN.md`` §2 in order and keeps each one's result::
 
     image ──decode──▶ .image ──linearise──▶ .linear ──crop/downsample──▶ .region
-          ──upsample──▶ .model ──allocate──▶ .allocation ──generate, shuffle──▶ .rays()
+          ──upsample──▶ .model ──allocate──▶ .allocation ──generate (any range)──▶ .rays()
           ──write──▶ .write(output)
 
 Every stage is computed once, on first use, and timed (:attr:`Job.timings`); :func:`plan`
@@ -444,71 +444,64 @@ class Job:
 
     # -- rays -------------------------------------------------------------------------------
 
-    def _generated(self, chunk_rays: int) -> Iterator[tuple[RayBatch, np.ndarray]]:
-        """The generator's ``(batch, keys)`` pairs, in generation order."""
+    @cached_property
+    def _generator(self) -> Any:
+        """The ray generator of the plan: any range of the file on its own."""
         cfg, region = self.config, self.region
         if self.spectral:
-            from specsource.sampling.spectral import iter_spectral_rays
+            from specsource.sampling.spectral import SpectralGenerator
 
-            return iter_spectral_rays(
-                self.allocation,
-                region.scene,
-                cfg.target,
-                seed=self.seed,
-                chunk_rays=chunk_rays,
-                frame=self.frame,
-            )
-        from specsource.sampling.rgb3 import iter_rgb3_rays
+            return SpectralGenerator(self.allocation, region.scene, cfg.target, seed=self.seed, frame=self.frame)
+        from specsource.sampling.rgb3 import Rgb3Generator
 
-        return iter_rgb3_rays(
-            self.allocation,
-            region.scene,
-            cfg.target,
-            cfg.rgb3,
-            seed=self.seed,
-            chunk_rays=chunk_rays,
-            frame=self.frame,
+        return Rgb3Generator(
+            self.allocation, region.scene, cfg.target, cfg.rgb3, seed=self.seed, frame=self.frame
         )
+
+    def _generated(self, start: int, stop: int) -> RayBatch:
+        """File positions ``start:stop``, generated on their own (DESIGN.md §7)."""
+        return self._generator.rays(start, stop)
 
     def _file_order(
         self,
+        start: int = 0,
+        stop: int | None = None,
         *,
-        temp_dir: Path | None,
         progress: Callable[[int], None] | None = None,
     ) -> Iterator[RayBatch]:
-        from specsource.sampling.order import shuffled
+        """The rays ``start:stop`` in file order, in chunks of ``config.chunk_rays``, produced
+        range by range on the generator threads (no pass over the other rays)."""
+        from specsource.sampling import order
 
-        chunk = self.config.chunk_rays
-
-        def counted() -> Iterator[tuple[RayBatch, np.ndarray]]:
-            t0 = time.perf_counter()
-            spent = 0.0
-            it = self._generated(chunk)
-            while True:
-                try:
-                    item = next(it)
-                except StopIteration:
-                    break
-                finally:
-                    spent += time.perf_counter() - t0
-                if progress is not None:
-                    progress(len(item[0]))
-                yield item
-                t0 = time.perf_counter()
-            self.timings["generate"] = spent
-            self._finish()
-
-        return shuffled(
-            counted(),
-            self.n_rays,
-            seed=self.seed,
-            frame=self.frame,
-            chunk_rays=chunk,
-            temp_dir=temp_dir,
+        stop = self.n_rays if stop is None else min(int(stop), self.n_rays)
+        start = min(max(0, int(start)), stop)
+        whole = start == 0 and stop == self.n_rays
+        generator = self._generator
+        t0 = time.perf_counter()
+        spent = 0.0
+        it = order.in_file_order(
+            lambda r: generator.rays(*r), start, stop, chunk_rays=self.config.chunk_rays
         )
+        while True:
+            try:
+                batch = next(it)
+            except StopIteration:
+                break
+            finally:
+                spent += time.perf_counter() - t0
+            if progress is not None:
+                progress(len(batch))
+            yield batch
+            t0 = time.perf_counter()
+        if whole:
+            self.timings["generate"] = spent
+        self._finish()
 
     def rays(self, start: int = 0, stop: int | None = None) -> Iterator[RayBatch]:
         """The rays in file order, ``start`` to ``stop`` (default: all), in chunks.
+
+        Only that range is generated: any range of the file can be produced on its own,
+        in any order, and its rays are those of the whole file at those positions.
 
         Parameters
         ----------
@@ -520,27 +513,18 @@ class Job:
         RayBatch
             At most ``config.chunk_rays`` rays each.
         """
-        stop = self.n_rays if stop is None else min(int(stop), self.n_rays)
-        start = max(0, int(start))
-        at = 0
-        for batch in self._file_order(temp_dir=None):
-            a, b = at, at + len(batch)
-            at = b
-            if b <= start:
-                continue
-            if a >= stop:
-                break
-            inside = a >= start and b <= stop
-            yield batch if inside else batch.take(slice(max(start - a, 0), stop - a))
+        yield from self._file_order(start, stop)
 
     def _finish(self) -> None:
         """After generation: band mode reports the pixels whose colour could not be exact."""
         p = self.allocation
-        if not self.spectral or p.bands is None or self._post_record:
+        if not self.spectral or p.bands is None:
             return
+        p.match[:] = [self._generator.match_report()]
         inexact = sum(m.unmatched for m in p.match)
         worst = max((m.max_relative_error for m in p.match), default=0.0)
         self._post_record.update(inexact_pixels=inexact, max_relative_xyz_error=worst)
+        self._post_notes[:] = [n for n in self._post_notes if not n.endswith("use fewer --bands")]
         if inexact:
             assert self._info is not None
             self._post_notes.append(
@@ -603,7 +587,7 @@ class Job:
             if progress is not None:
                 progress(done, total_work)
 
-        rays = self._file_order(temp_dir=output.parent, progress=step)
+        rays = self._file_order(progress=step)
         scene = self.region.scene
         options_record = cfg.to_dict() | scene.to_dict() | {"seed": self.seed}
         extra: dict[str, Any] = {}

@@ -54,7 +54,7 @@ def test_version(cli):
 def test_interrupt_exits_130_and_leaves_nothing(cli, tmp_path, monkeypatch, example_png):
     import specsource.sampling.order as order
 
-    real = order.shuffled
+    real = order.in_file_order
 
     def interrupted(*args, **kwargs):
         for i, batch in enumerate(real(*args, **kwargs)):
@@ -62,7 +62,7 @@ def test_interrupt_exits_130_and_leaves_nothing(cli, tmp_path, monkeypatch, exam
                 raise KeyboardInterrupt
             yield batch
 
-    monkeypatch.setattr(order, "shuffled", interrupted)
+    monkeypatch.setattr(order, "in_file_order", interrupted)
     out = tmp_path / "rays.sdf"
     r = cli("convert", example_png, "-o", out, "--mode", "rgb3", "--rays-per-pixel", "60", "--chunk-rays", "50000")
     assert r.code == 130

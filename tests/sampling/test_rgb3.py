@@ -47,7 +47,7 @@ def psa_point_to_disk(d: float, rho: float, radius: float) -> float:
 
 def generate(code, scene, target, options, *, seed=1, chunk_rays=1 << 20, alpha=None) -> RayBatch:
     plan = plan_rgb3(np.asarray(code, np.uint8), alpha, options)
-    batches = [b for b, _ in iter_rgb3_rays(plan, scene, target, options, seed=seed, chunk_rays=chunk_rays)]
+    batches = list(iter_rgb3_rays(plan, scene, target, options, seed=seed, chunk_rays=chunk_rays))
     return RayBatch.concatenate(batches)
 
 
@@ -171,11 +171,10 @@ def test_output_does_not_depend_on_the_number_of_threads():
 
     def run(workers: int, chunk: int) -> bytes:
         parts = iter_rgb3_rays(plan, Scene(), Target(), options, seed=4, chunk_rays=chunk, workers=workers)
-        return b"".join(b.to_records().tobytes() + k.tobytes() for b, k in parts)
+        return b"".join(b.to_records().tobytes() for b in parts)
 
     one = run(1, 1 << 20)
     assert run(3, 1 << 20) == one
-    # Other chunk boundaries change the keys' grouping, not the rays: compare the joined rays.
-    whole = RayBatch.concatenate(b for b, _ in iter_rgb3_rays(plan, Scene(), Target(), options, seed=4, chunk_rays=500, workers=2))
-    ref = RayBatch.concatenate(b for b, _ in iter_rgb3_rays(plan, Scene(), Target(), options, seed=4, workers=1))
+    whole = RayBatch.concatenate(iter_rgb3_rays(plan, Scene(), Target(), options, seed=4, chunk_rays=500, workers=2))
+    ref = RayBatch.concatenate(iter_rgb3_rays(plan, Scene(), Target(), options, seed=4, workers=1))
     assert whole.to_records().tobytes() == ref.to_records().tobytes()

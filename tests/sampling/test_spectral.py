@@ -11,7 +11,7 @@ from scipy import integrate, stats
 from specsource.config import build_config
 from specsource.geometry import Scene, Target
 from specsource.rays import RayBatch
-from specsource.sampling.spectral import iter_spectral_rays, lhs
+from specsource.sampling.spectral import iter_spectral_rays
 from specsource.sampling.spectral_plan import plan_spectral
 from specsource.spectra.image_model import upsample_image
 
@@ -43,7 +43,7 @@ def generate(rgb, *, scene, target, options, working_space="sRGB", white=100.0, 
         config=cfg, photometric=photometric,
     )  # fmt: skip
     batches = iter_spectral_rays(plan, scene, target, seed=seed, chunk_rays=chunk_rays)
-    return plan, info, RayBatch.concatenate(b for b, _ in batches)
+    return plan, info, RayBatch.concatenate(batches)
 
 
 def trace_back(rays: RayBatch, scene: Scene, nx: int, ny: int) -> tuple[np.ndarray, np.ndarray]:
@@ -231,20 +231,34 @@ def test_rays_trace_back_to_their_pixel():
     assert np.mean(np.floor(row) == rays.row) > 0.999 and np.mean(np.floor(col) == rays.col) > 0.999
 
 
-def test_lhs_puts_one_sample_in_each_stratum():
-    rng = np.random.default_rng(1)
-    sizes = np.array([1, 7, 50, 3])
-    starts = np.repeat(np.cumsum(sizes) - sizes, sizes)
-    n = np.repeat(sizes, sizes)
-    u = lhs(rng.random(n.size), rng.random(n.size), starts, n)
-    for s0, k in zip(np.cumsum(sizes) - sizes, sizes, strict=True):
-        strata = np.floor(u[s0 : s0 + k] * k).astype(int)
-        assert sorted(strata.tolist()) == list(range(k))
-    # Marginally uniform: pool many groups and test.
-    sizes = np.full(2000, 10)
-    starts = np.repeat(np.arange(2000) * 10, 10)
-    u = lhs(rng.random(20000), rng.random(20000), starts, np.full(20000, 10))
-    assert stats.chisquare(np.histogram(u, bins=20, range=(0, 1))[0]).pvalue > 1e-3
+def test_strata_put_one_sample_in_each_stratum_per_pixel_and_dimension():
+    """Stratified rays: in every pixel and dimension (pixel a, b; aperture u1, u2), the n rays
+    fill the n strata once each — traced back from the recorded rays."""
+    rgb = np.full((3, 4, 3), 0.5)
+    plan, _, rays = generate(rgb, scene=SCENE, target=TARGET, options={"rays-per-pixel": 37, "bands": 8})
+    row, col = trace_back(rays, SCENE, 4, 3)
+    for p in range(12):
+        sel = (rays.row.astype(np.int64) * 4 + rays.col) == p
+        n = int(sel.sum())
+        assert n == plan.counts.reshape(-1)[p]
+        for frac in (col[sel] - rays.col[sel], row[sel] - rays.row[sel]):
+            strata = np.floor(np.clip(frac, 0, 1 - 1e-9) * n).astype(int)
+            # float32 positions blur a stratum edge now and then: nearly all strata are hit once.
+            assert len(np.unique(strata)) >= n - 2
+
+
+def test_stratum_permutations_are_bijections_and_uniform():
+    from specsource.sampling.order import STRATUM_ROUNDS, round_keys
+    from specsource.sampling.spectral import _strata_of
+
+    keys = round_keys(3, 0, 4, 0, STRATUM_ROUNDS)
+    for n in (1, 2, 3, 7, 64, 100, 1000):
+        for pixel in (0, 5, 123456):
+            s = _strata_of(np.arange(n), n, keys, pixel)
+            assert sorted(s.tolist()) == list(range(n))
+    # Over many pixels, sample 0 lands in each of 10 strata equally often.
+    first = np.array([_strata_of(np.array([0]), 10, keys, p)[0] for p in range(5000)])
+    assert stats.chisquare(np.bincount(first, minlength=10)).pvalue > 1e-3
 
 
 def test_stratified_sampling_has_less_noise_than_random():
@@ -284,7 +298,7 @@ def test_output_does_not_depend_on_chunking_or_threads():
 
     def run(chunk: int, workers: int) -> bytes:
         parts = iter_spectral_rays(plan, SCENE, TARGET, seed=5, chunk_rays=chunk, workers=workers)
-        return RayBatch.concatenate(b for b, _ in parts).to_records().tobytes()
+        return RayBatch.concatenate(parts).to_records().tobytes()
 
     ref = run(1 << 18, 1)
     assert run(97, 2) == ref
@@ -335,7 +349,7 @@ def test_chunks_of_one_block_seven_blocks_or_the_whole_image_give_the_same_rays(
 
     def run(chunk: int) -> bytes:
         parts = iter_spectral_rays(plan, SCENE, TARGET, seed=7, chunk_rays=chunk)
-        return RayBatch.concatenate(b for b, _ in parts).to_records().tobytes()
+        return RayBatch.concatenate(parts).to_records().tobytes()
 
     whole = run(plan.n_rays)
     assert run(one_block) == whole

@@ -1,110 +1,217 @@
-"""Pseudo-random file order: any prefix of a ray file is an unbiased subsample.
+"""File order as a keyed bijection: any range of a ray file can be produced on its own.
 
-The rays of a job are written in a uniformly random permutation, with bounded
-memory:
+Ray ``i`` of the file (``0 ≤ i < N``) is generation index ``g = π(i)``, ``π`` a
+pseudo-random permutation of ``[0, N)`` keyed by ``(seed, frame)``:
 
-1. every ray carries a uniform key ``u ∈ [0, 1)`` drawn from its block's stream
-   (so it does not depend on chunking);
-2. the rays go to bucket ``⌊u·B⌋`` of ``B = ⌈n / BUCKET_RAYS⌉`` buckets, kept in
-   generation order (in memory when ``B = 1``, else in temporary files);
-3. each bucket in turn is permuted by its own stream
-   (``SeedSequence(seed, spawn_key=(ORDER, frame, bucket))``) and emitted.
+* a Feistel network on ``b = ⌈log₂ N⌉`` bits (halves of ``⌊b/2⌋`` and ``⌈b/2⌉`` bits,
+  alternating, :data:`FILE_ROUNDS` rounds, round function the SplitMix64 finaliser of
+  the half XOR a round key) is a bijection of ``[0, 2ᵇ)``;
+* *cycle walking* — apply it again while the value is ``≥ N`` — restricts it to a
+  bijection of ``[0, N)`` (fewer than two applications on average, since ``2ᵇ < 2N``).
 
-Buckets receive independent uniform subsets, and each is uniformly permuted,
-so the whole order is a uniform random permutation: the first ``k`` rays of a
-file are a uniformly random ``k``-subset.  ``B`` depends only on the ray count,
-so the order is the same whatever the chunk size.
+No ray has to be seen before another is emitted, nothing is buffered or written to
+temporary files, and since ``π`` is (to every statistical test we can run) a uniformly
+random permutation, the first ``k`` rays of a file are a uniformly random ``k``-subset:
+any prefix is an unbiased subsample.
+
+:func:`stratum` is the same construction on ``[0, n)`` for the stratified sampler, keyed
+per pixel and dimension (:data:`STRATUM_ROUNDS` rounds).
 """
 
 from __future__ import annotations
 
-import math
-import shutil
-import tempfile
-from collections.abc import Iterable, Iterator
-from pathlib import Path
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
-from specsource.rays import RAY_DTYPE, RayBatch
+from specsource.parallel.threads import ordered_map
+from specsource.rays import RayBatch
+from specsource.sampling.rng import Purpose, mix64, stream_key
 
-__all__ = ["BUCKET_RAYS", "shuffled"]
+__all__ = [
+    "FILE_ROUNDS",
+    "STRATUM_ROUNDS",
+    "FilePermutation",
+    "feistel_walk",
+    "in_file_order",
+    "stratum",
+]
 
-#: Target rays per bucket (bounds the memory of the shuffle: ~40 bytes a ray).
-BUCKET_RAYS = 1 << 20
+#: Feistel rounds of the file order.
+FILE_ROUNDS = 6
+#: Feistel rounds of the per-pixel stratum permutations.
+STRATUM_ROUNDS = 4
+#: Buckets of :func:`locality_order`.
+LOCALITY_BUCKETS = 4096
+#: Cells (pixels) above which a kernel visits its rays in :func:`locality_order`.
+LOCALITY_CELLS = 1 << 16
 
-_ORDER_STREAM = 0x4F52  # "OR": keeps permutation streams apart from block streams
+
+def _bits(n: int) -> int:
+    """``⌈log₂ n⌉`` (0 for ``n ≤ 1``)."""
+    return max(0, int(n - 1).bit_length())
 
 
-def shuffled(
-    batches: Iterable[tuple[RayBatch, np.ndarray]],
-    n_rays: int,
-    *,
-    seed: int,
-    frame: int = 0,
-    chunk_rays: int = 1 << 18,
-    temp_dir: str | Path | None = None,
-) -> Iterator[RayBatch]:
-    """Re-emit keyed batches in a uniformly random order, in chunks of at most ``chunk_rays``.
+@nb.njit(cache=True, nogil=True, inline="always")
+def feistel_walk(i, n, bits, keys, tweak):  # pragma: no cover
+    """``π(i)`` for the keyed bijection of ``[0, n)`` (numba).
 
     Parameters
     ----------
-    batches
-        ``(batch, keys)`` pairs as the generators yield them; ``keys`` uniform in [0, 1).
-    n_rays
-        Total rays that ``batches`` will yield (known before any is drawn).
-    seed, frame
-        Key the per-bucket permutation streams.
-    chunk_rays
-        Most rays per emitted batch.
-    temp_dir
-        Where bucket files go when there is more than one bucket.
+    i : uint64
+        Index in ``[0, n)``.
+    n : uint64
+        Domain size.
+    bits : int64
+        ``⌈log₂ n⌉``.
+    keys : (R,) uint64 array
+        Round keys (``R`` even).
+    tweak : uint64
+        Folded into every round (0, or e.g. a pixel index shifted above the half's bits).
     """
-    n_buckets = max(1, math.ceil(n_rays / BUCKET_RAYS))
-    if n_buckets == 1:
-        parts = [b.to_records() for b, _ in batches]
-        rec = np.concatenate(parts) if parts else np.zeros(0, RAY_DTYPE)
-        yield from _permuted_chunks(rec, seed, frame, 0, chunk_rays)
-        return
-    work = Path(tempfile.mkdtemp(prefix="specsource-order-", dir=temp_dir))
-    try:
-        paths = [work / f"bucket{i:05d}.bin" for i in range(n_buckets)]
-        files = [p.open("wb") for p in paths]
-        try:
-            for batch, keys in batches:
-                rec = batch.to_records()
-                which = np.minimum((keys * n_buckets).astype(_bucket_dtype(n_buckets)), n_buckets - 1)
-                order = np.argsort(which, kind="stable")  # a radix sort for 16-bit ids
-                rec, which = _take_records(rec, order), which[order]
-                bounds = np.searchsorted(which, np.arange(n_buckets + 1))
-                for i in np.flatnonzero(np.diff(bounds)):
-                    rec[bounds[i] : bounds[i + 1]].tofile(files[i])
-        finally:
-            for f in files:
-                f.close()
-        for bucket, p in enumerate(paths):
-            rec = np.fromfile(p, dtype=RAY_DTYPE)
-            p.unlink()
-            yield from _permuted_chunks(rec, seed, frame, bucket, chunk_rays)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
+    u = bits // 2
+    v = bits - u
+    mask_u = (np.uint64(1) << np.uint64(u)) - np.uint64(1)
+    mask_v = (np.uint64(1) << np.uint64(v)) - np.uint64(1)
+    x = i
+    while True:
+        a = x >> np.uint64(v)
+        b = x & mask_v
+        for r in range(keys.size):
+            f = mix64((b | tweak) ^ keys[r])
+            if r % 2 == 0:
+                c = a ^ (f & mask_u)
+            else:
+                c = a ^ (f & mask_v)
+            a = b
+            b = c
+        x = (a << np.uint64(v)) | b
+        if x < n:
+            return x
 
 
-def _permuted_chunks(
-    rec: np.ndarray, seed: int, frame: int, bucket: int, chunk_rays: int
+@nb.njit(cache=True, nogil=True, inline="always")
+def stratum(k, n, keys, pixel):  # pragma: no cover
+    """``σ(k)``: the stratum of sample ``k`` of a pixel's ``n``, a keyed bijection of
+    ``[0, n)`` per pixel and dimension (numba).
+
+    Parameters
+    ----------
+    k, n : int64
+        Sample index and count (``n < 2³²``).
+    keys : (STRATUM_ROUNDS,) uint64 array
+        The dimension's round keys.
+    pixel : int64
+        Flat pixel index (the tweak: every pixel gets its own permutation).
+    """
+    if n <= 1:
+        return k
+    bits = np.int64(0)
+    m = n - 1
+    while m > 0:
+        bits += 1
+        m >>= 1
+    tweak = np.uint64(pixel) << np.uint64(32)
+    return np.int64(feistel_walk(np.uint64(k), np.uint64(n), bits, keys, tweak))
+
+
+@nb.njit(cache=True, nogil=True)
+def locality_order(gen, n):  # pragma: no cover
+    """The rays of a range sorted by the top bits of their generation index (a counting
+    sort into ``LOCALITY_BUCKETS``): visiting them in this order makes the per-pixel
+    look-ups of a large image nearly sequential.  Only the order of the work changes,
+    never a result."""
+    m = gen.size
+    shift = np.uint64(0)
+    while (np.uint64(n) >> shift) > np.uint64(LOCALITY_BUCKETS):
+        shift += np.uint64(1)
+    count = np.zeros(LOCALITY_BUCKETS + 2, np.int64)
+    for j in range(m):
+        count[np.int64(gen[j] >> shift) + 1] += 1
+    for b in range(1, count.size):
+        count[b] += count[b - 1]
+    order = np.empty(m, np.int64)
+    for j in range(m):
+        b = np.int64(gen[j] >> shift)
+        order[count[b]] = j
+        count[b] += 1
+    return order
+
+
+def round_keys(seed: int, frame: int, purpose: int, dimension: int, rounds: int) -> np.ndarray:
+    """Round keys of one keyed permutation, ``(rounds,)`` uint64."""
+    base = stream_key(seed, frame, purpose, dimension)
+    return np.array([stream_key(base, r, purpose, dimension) for r in range(rounds)], np.uint64)
+
+
+@nb.njit(cache=True, nogil=True)
+def _permute_range(start, stop, n, bits, keys, out):  # pragma: no cover
+    for j in range(stop - start):
+        out[j] = feistel_walk(np.uint64(start + j), np.uint64(n), bits, keys, np.uint64(0))
+
+
+@dataclass(frozen=True, eq=False)
+class FilePermutation:
+    """The file order of ``n`` rays: file position → generation index.
+
+    Attributes
+    ----------
+    n
+        Rays in the file.
+    keys : (FILE_ROUNDS,) ndarray of uint64
+        Round keys, from ``(seed, frame)``.
+    """
+
+    n: int
+    keys: np.ndarray
+
+    @classmethod
+    def of(cls, n: int, *, seed: int, frame: int = 0) -> FilePermutation:
+        """The file order of a job's ``n`` rays."""
+        return cls(int(n), round_keys(seed, frame, Purpose.ORDER, 0, FILE_ROUNDS))
+
+    @property
+    def bits(self) -> int:
+        """``⌈log₂ n⌉``."""
+        return _bits(self.n)
+
+    def generation_index(self, start: int, stop: int) -> np.ndarray:
+        """``π(i)`` for file positions ``start ≤ i < stop``, ``(stop − start,)`` uint64."""
+        if not 0 <= start <= stop <= self.n:
+            raise ValueError(f"file positions {start}:{stop} outside 0:{self.n}")
+        out = np.empty(stop - start, np.uint64)
+        _permute_range(start, stop, self.n, self.bits, self.keys, out)
+        return out
+
+
+def in_file_order(
+    produce: Callable[[tuple[int, int]], RayBatch],
+    start: int,
+    stop: int,
+    *,
+    chunk_rays: int,
+    workers: int | None = None,
 ) -> Iterator[RayBatch]:
-    ss = np.random.SeedSequence(seed, spawn_key=(_ORDER_STREAM, int(frame), int(bucket)))
-    order = np.random.Generator(np.random.PCG64(ss)).permutation(len(rec))
-    for start in range(0, len(order), chunk_rays):
-        yield RayBatch.from_records(_take_records(rec, order[start : start + chunk_rays]))
+    """File positions ``start:stop`` in chunks of at most ``chunk_rays``, produced in parallel.
 
+    Parameters
+    ----------
+    produce
+        Makes the rays of one range ``(a, b)`` of the file (a pure function of the range).
+    start, stop
+        The file positions wanted.
+    chunk_rays
+        Most rays per batch.
+    workers
+        Threads (default: the usable cores); the batches do not depend on it.
 
-def _bucket_dtype(n_buckets: int) -> type:
-    return np.int16 if n_buckets < 2**15 else np.int64
-
-
-def _take_records(rec: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """``rec[index]`` for ray records, gathered as rows of 32-bit words (several times
-    faster than NumPy's structured-dtype gather)."""
-    words = rec.view(np.uint32).reshape(len(rec), RAY_DTYPE.itemsize // 4)
-    return np.take(words, index, axis=0).view(RAY_DTYPE).reshape(-1)
+    Yields
+    ------
+    RayBatch
+        In file order.
+    """
+    step = max(1, int(chunk_rays))
+    ranges = ((a, min(stop, a + step)) for a in range(start, stop, step))
+    yield from ordered_map(produce, ranges, workers=workers)

@@ -10,9 +10,11 @@
   ``Φ = w_c · L(C) · (cos θ / π) · Ω / N`` with ``Ω = cos θ_a · A_a / r²`` and
   ``L(C) = k·(C/255)^γ + L0`` (no pixel area, as in the manual).
 
-Rays are generated block by block (64 × 64 pixels, :mod:`specsource.sampling.rng`)
-in chunks of bounded size; within a block they are ordered by pixel (row-major),
-then channel, then sample.
+Generation index ``g`` runs over pixels (row-major), then channels, then samples; the ray
+at file position ``i`` is ``g = π(i)`` (:mod:`specsource.sampling.order`), and its four
+uniforms are counter-based hashes of ``(seed, frame, purpose, g)``
+(:mod:`specsource.sampling.rng`).  One numba kernel does all of it for a range of the
+file, writing the ray records directly.
 """
 
 from __future__ import annotations
@@ -20,16 +22,24 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from specsource.geometry import Scene, Target
-from specsource.parallel.threads import ordered_map
 from specsource.rays import RayBatch
-from specsource.sampling.blocks import BlockTask, block_tasks
+from specsource.sampling.cells import CellIndex, find_cell
+from specsource.sampling.kernels import geometry_vector, ray_at, record_views
 from specsource.sampling.options import Rgb3Options
-from specsource.sampling.rng import Purpose
+from specsource.sampling.order import (
+    LOCALITY_CELLS,
+    FilePermutation,
+    feistel_walk,
+    in_file_order,
+    locality_order,
+)
+from specsource.sampling.rng import Purpose, stream_key, uniform
 
-__all__ = ["Rgb3Plan", "iter_rgb3_rays", "luminance", "plan_rgb3", "rays_per_channel"]
+__all__ = ["Rgb3Generator", "Rgb3Plan", "iter_rgb3_rays", "luminance", "plan_rgb3", "rays_per_channel"]
 
 
 def rays_per_channel(code: np.ndarray, rays_per_pixel: int) -> np.ndarray:
@@ -110,6 +120,109 @@ def plan_rgb3(code: np.ndarray, alpha: np.ndarray | None, options: Rgb3Options) 
     return Rgb3Plan(counts=counts, radiance=np.where(counts > 0, radiance, 0.0))
 
 
+class Rgb3Generator:
+    """The rays of an rgb3 plan, any range of the file on its own.
+
+    Parameters
+    ----------
+    plan
+        Counts and radiances from :func:`plan_rgb3`.
+    scene, target
+        Geometry; the target must lie on one side of the scene plane.
+    options
+        Wavelengths of the channels.
+    seed, frame
+        Key every random number and the file order.
+    """
+
+    def __init__(
+        self,
+        plan: Rgb3Plan,
+        scene: Scene,
+        target: Target,
+        options: Rgb3Options,
+        *,
+        seed: int,
+        frame: int = 0,
+    ) -> None:
+        target.check_one_side_of(scene)
+        ny, nx = plan.counts.shape[:2]
+        self.nx = nx
+        self.n_rays = plan.n_rays
+        counts = np.ascontiguousarray(plan.counts, np.int64)
+        self._cells = CellIndex.of(counts.sum(axis=2))
+        self._counts3 = counts.reshape(-1)
+        rad = np.asarray(plan.radiance, np.float64).reshape(-1)
+        # Φ = w·L(C) · (cos θ / π) · (cos θ_a · A_a / r²) / N: the per-cell factor w·L(C)/(π·N).
+        self._coef3 = np.divide(rad, np.pi * self._counts3, out=np.zeros(rad.size), where=self._counts3 > 0)
+        self._wl3 = np.asarray(options.wavelengths_nm, np.float64)
+        self._geo = geometry_vector(scene, target, nx, ny)
+        self._keys = np.array(
+            [stream_key(seed, frame, p, d) for p in (Purpose.PIXEL_POINT, Purpose.APERTURE_POINT) for d in (0, 1)],
+            np.uint64,
+        )
+        self._order = FilePermutation.of(self.n_rays, seed=seed, frame=frame)
+
+    def rays(self, start: int, stop: int) -> RayBatch:
+        """File positions ``start:stop`` (the same rays whatever else is generated)."""
+        if not 0 <= start <= stop <= self.n_rays:
+            raise ValueError(f"rays {start}:{stop} outside 0:{self.n_rays}")
+        rec, f32, i32 = record_views(stop - start)
+        c = self._cells
+        _rgb3_range(
+            start, stop, self.n_rays, self._order.bits, self._order.keys, c.starts, c.guide, c.bucket,
+            self._counts3, self._coef3, self._wl3, self._geo, self._keys, self.nx, f32, i32,
+        )  # fmt: skip
+        return RayBatch.from_records(rec)
+
+
+@nb.njit(cache=True, nogil=True)
+def _rgb3_range(start, stop, n, bits, pkeys, starts, guide, bucket, counts3, coef3, wl3, geo, keys, nx, f32, i32):  # pragma: no cover
+    m = stop - start
+    # Three short loops rather than one long one: the cell look-ups of many rays are then
+    # in flight at once (they miss the cache on large images), instead of one at a time.
+    gen = np.empty(m, np.uint64)
+    for j in range(m):
+        gen[j] = feistel_walk(np.uint64(start + j), np.uint64(n), bits, pkeys, np.uint64(0))
+    # On a large image, look the cells up in the order of the generation index (nearly
+    # sequential memory access); the result does not depend on the order.
+    order = locality_order(gen, n) if starts.size > LOCALITY_CELLS else np.arange(m)
+    cell = np.empty(m, np.int64)
+    for i in range(m):
+        j = order[i]
+        g = np.int64(gen[j])
+        p = find_cell(g, starts, guide, bucket)
+        k = g - starts[p]
+        ch = 0
+        if k >= counts3[3 * p]:
+            ch = 1
+            if k - counts3[3 * p] >= counts3[3 * p + 1]:
+                ch = 2
+        cell[j] = 3 * p + ch
+    for j in range(m):
+        gu = gen[j]
+        c = cell[j]
+        p = c // 3
+        ch = c - 3 * p
+        row = p // nx
+        col = p - row * nx
+        a = uniform(keys[0], gu)
+        b = uniform(keys[1], gu)
+        u1 = uniform(keys[2], gu)
+        u2 = uniform(keys[3], gu)
+        y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
+        f32[j, 0] = y0
+        f32[j, 1] = y1
+        f32[j, 2] = y2
+        f32[j, 3] = d0
+        f32[j, 4] = d1
+        f32[j, 5] = d2
+        f32[j, 6] = coef3[c] * gw
+        f32[j, 7] = wl3[ch]
+        i32[j, 8] = row
+        i32[j, 9] = col
+
+
 def iter_rgb3_rays(
     plan: Rgb3Plan,
     scene: Scene,
@@ -120,8 +233,10 @@ def iter_rgb3_rays(
     chunk_rays: int = 1 << 18,
     frame: int = 0,
     workers: int | None = None,
-) -> Iterator[tuple[RayBatch, np.ndarray]]:
-    """Generate the rays of a plan in chunks, each with its random order keys.
+    start: int = 0,
+    stop: int | None = None,
+) -> Iterator[RayBatch]:
+    """The rays of a plan in file order, in chunks.
 
     Parameters
     ----------
@@ -131,72 +246,21 @@ def iter_rgb3_rays(
         Geometry; the target must lie on one side of the scene plane.
     options
         Wavelengths of the channels.
-    seed
-        Job seed.
+    seed, frame
+        Key the random numbers and the file order.
     chunk_rays
-        Upper bound on rays per yielded batch (a block larger than this is split).
-    frame
-        Video frame index, part of the stream keys.
+        Most rays per yielded batch.
     workers
         Generator threads (default: the usable cores); output does not depend on it.
+    start, stop
+        File positions wanted (default: all).
 
     Yields
     ------
-    batch : RayBatch
-        Rays at the target plane.
-    keys : (N,) ndarray of float64
-        Uniform keys in [0, 1); sorting all rays by key gives the file order.
+    RayBatch
+        Rays at the target plane; the concatenation is the file's rays ``start:stop``
+        whatever ``chunk_rays`` and ``workers``.
     """
-    target.check_one_side_of(scene)
-    ny, nx = plan.counts.shape[:2]
-    wavelengths = np.asarray(options.wavelengths_nm, np.float64)
-    area_a = target.area_mm2
-    n_hat, na_hat = scene.n_hat, target.n_hat
-
-    def generate(task: BlockTask) -> tuple[RayBatch, np.ndarray]:
-        rows, cols = task.pixel_slice()
-        counts = plan.counts[rows, cols]
-        bw = counts.shape[1]
-        flat = counts.reshape(-1)
-        # The (pixel, channel) cells of rays start..stop of the block, in ray order.
-        ends = np.cumsum(flat)
-        c0, c1 = (int(v) for v in np.searchsorted(ends, [task.start, task.stop - 1], side="right"))
-        reps = flat[c0 : c1 + 1].copy()
-        reps[0] = min(int(ends[c0]), task.stop) - task.start
-        if c1 > c0:
-            reps[-1] = task.stop - int(ends[c1 - 1])
-        cell = np.arange(c0, c1 + 1)
-        pix = cell // 3
-        row = np.repeat(rows.start + pix // bw, reps)
-        col = np.repeat(cols.start + pix % bw, reps)
-        ch = np.repeat(cell % 3, reps)
-        ab = task.rng(seed, Purpose.PIXEL_POINT, 2, frame=frame).random((task.n, 2))
-        uv = task.rng(seed, Purpose.APERTURE_POINT, 2, frame=frame).random((task.n, 2))
-        keys = task.rng(seed, Purpose.ORDER_KEY, 1, frame=frame).random(task.n)
-        x = scene.pixel_points_mm(nx, ny, row, col, ab[:, 0], ab[:, 1]).T  # (3, N)
-        y = target.sample_points_mm(uv[:, 0], uv[:, 1]).T
-        d = y - x
-        r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-        d /= np.sqrt(r2)
-        cos_t = np.abs(n_hat[0] * d[0] + n_hat[1] * d[1] + n_hat[2] * d[2])
-        cos_a = np.abs(na_hat[0] * d[0] + na_hat[1] * d[1] + na_hat[2] * d[2])
-        radiance = plan.radiance[rows, cols].reshape(-1)
-        # Φ = w·L(C) · (cos θ / π) · (cos θ_a · A_a / r²) / N
-        n_cell = flat[cell]
-        per_cell = np.divide(radiance[cell], np.pi * n_cell, out=np.zeros(cell.size), where=n_cell > 0)
-        flux = np.repeat(per_cell, reps) * cos_t * cos_a * (area_a / r2)
-        batch = RayBatch(
-            x_mm=y[0],
-            y_mm=y[1],
-            z_mm=y[2],
-            l=d[0],
-            m=d[1],
-            n=d[2],
-            flux=flux,
-            wavelength_nm=wavelengths[ch],
-            row=row,
-            col=col,
-        )
-        return batch, keys
-
-    yield from ordered_map(generate, block_tasks(plan.counts, chunk_rays), workers=workers)
+    gen = Rgb3Generator(plan, scene, target, options, seed=seed, frame=frame)
+    stop = gen.n_rays if stop is None else min(int(stop), gen.n_rays)
+    yield from in_file_order(lambda r: gen.rays(*r), max(0, int(start)), stop, chunk_rays=chunk_rays, workers=workers)

@@ -1,4 +1,4 @@
-"""Spectral mode: rays carrying each pixel's spectrum (``DESIGN.md`` §5).
+"""Spectral mode: rays carrying each pixel's spectrum (``DESIGN.md`` §5), partition-free.
 
 The pixel ``p`` of linear RGB ``c_p`` has spectral radiance ``L_p(λ)``
 (W·m⁻²·sr⁻¹·nm⁻¹) from the upsampling model, area ``A_p`` and, as seen from
@@ -6,49 +6,75 @@ it, the target's projected solid angle ``F_p``.  Its power through the target
 is ``P_p = (∫ L_p dλ)·A_p·F_p``; rays are allocated in proportion to it
 (:mod:`specsource.sampling.budget`).
 
-Each ray of the pixel gets a point in the pixel, a point on the target and a
-wavelength, stratified over the pixel's ``n_p`` rays (Latin hypercube: sample
-``k`` of each dimension falls in its own ``1/n_p`` stratum, strata assigned by
-an independent random permutation per dimension) or independent
-(``sampler="random"``).  Its geometric weight is ``G = cos θ·cos θ_a·A_a/r²``.
+Every ray is computed on its own: file position ``i`` → generation index ``g = π(i)``
+(:mod:`specsource.sampling.order`) → its pixel ``p`` and rank ``k`` among the pixel's
+``n_p`` rays (:mod:`specsource.sampling.cells`); every uniform it needs is a
+counter-based hash (:mod:`specsource.sampling.rng`).  Nothing is computed over a group
+of rays, so any range of the file can be produced alone and gives the bytes of a
+serial run.
 
-*Continuous* (``bands=None``): the wavelength is drawn from the pixel's own
-spectrum (inverse CDF of ``L_p`` on a 1 nm grid, piecewise-constant density
-``q``), and the flux is the unbiased ``Φ = L_p(λ)/q(λ) · A_p · G / n_p``.
+*Stratified* sampling (``sampler="stratified"``, a Latin hypercube per pixel): ray ``k``
+gets ``(σ_d(k) + ξ)/n_p`` in dimension ``d``, ``σ_d`` a keyed Feistel bijection of
+``[0, n_p)`` per pixel and dimension (:func:`~specsource.sampling.order.stratum`) — one
+ray in each of the ``n_p`` strata of every dimension, without a sort.  ``"random"``:
+independent uniforms.
 
-*Bands*: ``N`` uniform bands; the ray takes its band's centre wavelength, bands
-chosen over the CDF of the pixel's colour-corrected band weights
-(:func:`~specsource.sampling.bands.xyz_matched_weights`), the weights then
-corrected again on the bands the rays actually took, so that the pixel's rays
-have exactly the pixel's XYZ.  (When a pixel has too few rays for the bands its
-colour needs — the correction would change a band's flux by more than
-:data:`MAX_CORRECTION` — it keeps its uncorrected, unbiased weights and is
-counted as inexact.)  Within a (pixel, band) group the geometric
-weights are normalised to the pixel's mean ``Ḡ_p``:
-``Φ = (W_b/m_b) · A_p · G·Ḡ_p/Ḡ_{p,b}``, so the colour does not depend on which
-aperture points each band drew, while the pixel's total
-``A_p·Ḡ_p·Σ W_b`` stays an unbiased estimate of its power.
+*Continuous* (``bands=None``): point in the pixel and on the target uniform (stratified),
+the wavelength by inverse CDF of the pixel's spectrum (piecewise-constant density ``q``
+on the 1 nm grid), and the unbiased ``Φ = L_p(λ)/q(λ) · A_p · G / n_p`` with
+``G = cos θ·cos θ_a·A_a/r²``.
+
+*Bands* (``N`` uniform bands, rays at the band centres; docs/spectral.md says why):
+
+1. band counts by *systematic sampling* over the CDF ``C`` of the pixel's colour-corrected
+   band weights ``w⁰`` (:func:`~specsource.sampling.bands.xyz_matched_weights`) with one
+   keyed uniform ``U_p`` per pixel: ray ``k`` takes the band containing ``(k + U_p)/n_p``,
+   so ``m_b = ⌈n_p C_b − U_p⌉ − ⌈n_p C_{b−1} − U_p⌉`` in closed form (``E m_b = n_p w⁰_b/Σw⁰``);
+2. the weights corrected again on those counts (prior ``m_b·Σw⁰/n_p``), so that the
+   pixel's rays have exactly its XYZ: ``W_b``.  (When the correction would change a band
+   by more than :data:`MAX_CORRECTION` — too few rays for the bands the colour needs —
+   the pixel keeps its unbiased prior and is counted as inexact.)
+3. the scene point and the aperture point drawn *jointly with density ∝ G* — uniform
+   proposals accepted with probability ``G/G_max``, ``G_max`` a bound of ``G`` over the
+   pixel and the aperture (:func:`_g_bound`), the tries counter-keyed — so that every ray
+   of band ``b`` carries the same flux ``Φ = (W_b/m_b)·A_p·F̄_p``, ``F̄_p`` the pixel's mean
+   projected solid angle (closed form at 2 × 2 Gauss points).
+
+The pixel's rays then carry exactly ``A_p·F̄_p·Σ_b W_b·(x̄, ȳ, z̄)(λ_b)``: its colour and
+its power, and their directions follow the exact angular distribution.
 
 Photometric output multiplies each ray's flux by ``683·ȳ(λ)`` (lm).
 """
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
+import numba as nb
 import numpy as np
 
 from specsource.geometry import Scene, Target
-from specsource.parallel.threads import ordered_map
 from specsource.rays import RayBatch
 from specsource.sampling.bands import Bands, MatchReport, xyz_matched_weights
-from specsource.sampling.blocks import BlockTask, block_tasks
-from specsource.sampling.geometric import ray_geometry
-from specsource.sampling.rng import Purpose
+from specsource.sampling.cells import CellIndex, find_cell
+from specsource.sampling.geometric import projected_solid_angle
+from specsource.sampling.kernels import geometry_vector, ray_at, record_views
+from specsource.sampling.order import (
+    LOCALITY_CELLS,
+    STRATUM_ROUNDS,
+    FilePermutation,
+    feistel_walk,
+    in_file_order,
+    locality_order,
+    round_keys,
+    stratum,
+)
+from specsource.sampling.rng import Purpose, hash64, mix64, stream_key, uniform, uniforms
 
-__all__ = ["SpectralPlan", "iter_spectral_rays", "lhs"]
+__all__ = ["SpectralGenerator", "SpectralPlan", "iter_spectral_rays"]
 
 #: Lumens per watt at 555 nm (the same constant as the spectra module's ``K_M_LM_PER_W``).
 K_M = 683.0
@@ -57,8 +83,15 @@ GRID_STEP_NM = 1.0
 #: Band mode: largest relative change of a band's flux the colour correction may make;
 #: a pixel needing more (its rays missed bands its colour needs) is reported as inexact.
 MAX_CORRECTION = 0.5
-#: Most rays per generation task in spectral mode.
-SPECTRAL_TASK_RAYS = 1 << 16
+#: Per-pixel tables are kept for the whole image when they take at most this many bytes
+#: (else they are computed for the pixels each range of rays touches).
+TABLE_BUDGET_BYTES = 256 << 20
+#: Pixels per table-building step (bounds its temporaries).
+TABLE_BLOCK = 4096
+#: Band mode: most tries of the rejection sampler (reaching it is a vanishing event).
+MAX_TRIES = 10_000
+#: Stratified dimensions: pixel a, b; aperture u1, u2; wavelength.
+_DIMS = 5
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,8 +118,8 @@ class SpectralPlan:
     pixel_area_m2
         ``A_p``.
     match
-        Band mode: how exactly each chunk's pixels reached their XYZ (filled while
-        generating).
+        Band mode: how exactly the pixels generated so far reach their XYZ (one report,
+        filled while generating).
     """
 
     counts: np.ndarray
@@ -112,40 +145,323 @@ class SpectralPlan:
         return np.linspace(lo, hi, n + 1)
 
 
-def lhs(key: np.ndarray, jitter: np.ndarray, group_start: np.ndarray, group_size: np.ndarray) -> np.ndarray:
-    """One stratified (Latin hypercube) dimension for rays grouped by pixel.
-
-    Ray ``k`` of a group of ``n`` gets ``(π(k) + ξ_k)/n``, ``π`` the uniformly random
-    permutation of the group that sorts its ``key`` values and ``ξ`` the jitter:
-    every stratum ``[j/n, (j+1)/n)`` holds exactly one ray of the group, and each
-    ray is marginally uniform on [0, 1).
+def mean_projected_solid_angle(scene: Scene, target: Target, nx: int, ny: int, pixels: np.ndarray) -> np.ndarray:
+    """``F̄_p``: the target's projected solid angle averaged over each pixel (2 × 2 Gauss).
 
     Parameters
     ----------
-    key, jitter : (N,) ndarray
-        Independent uniform draws per ray.
-    group_start : (N,) ndarray of int
-        Index of the first ray of each ray's group (rays of a group are contiguous).
-    group_size : (N,) ndarray of int
-        ``n`` of each ray's group.
+    scene, target
+        Geometry.
+    nx, ny
+        Image size.
+    pixels : (P,) ndarray of int
+        Flat pixel indices.
     """
-    n = key.size
-    # Sort by group, then by key, in one float sort: groups start at distinct ray indices
-    # at least one apart, so ``start + key`` (key < 1) orders by group first.
-    order = np.argsort(group_start + key)
-    perm = np.empty(n, np.int64)
-    perm[order] = np.arange(n)
-    perm -= group_start  # rank of the ray's key within its group: a random permutation
-    return (perm + jitter) / group_size
+    rows, cols = np.divmod(np.asarray(pixels, np.int64), nx)
+    out = np.zeros(rows.size)
+    off = 0.5 / np.sqrt(3.0)
+    for a in (0.5 - off, 0.5 + off):
+        for b in (0.5 - off, 0.5 + off):
+            pts = scene.pixel_points_mm(nx, ny, rows, cols, np.full(rows.size, a), np.full(rows.size, b))
+            out += projected_solid_angle(pts, scene, target)
+    return out / 4.0
 
 
-def _cell_reps(flat: np.ndarray, task: BlockTask) -> tuple[np.ndarray, np.ndarray]:
-    """Pixels (block-local flat index) of a whole-pixel task and their ray counts."""
-    ends = np.cumsum(flat)
-    c0, c1 = (int(v) for v in np.searchsorted(ends, [task.start, task.stop - 1], side="right"))
-    cells = np.arange(c0, c1 + 1)
-    reps = flat[cells]
-    return cells[reps > 0], reps[reps > 0]
+class SpectralGenerator:
+    """The rays of a spectral plan, any range of the file on its own.
+
+    Parameters
+    ----------
+    plan
+        From :func:`specsource.sampling.spectral_plan.plan_spectral`.
+    scene, target
+        Geometry.
+    seed, frame
+        Key the random numbers and the file order.
+    """
+
+    def __init__(self, plan: SpectralPlan, scene: Scene, target: Target, *, seed: int, frame: int = 0) -> None:
+        from specsource.spectra._colorimetry import cmfs_at
+
+        target.check_one_side_of(scene)
+        self.plan, self.scene, self.target = plan, scene, target
+        ny, nx = plan.counts.shape
+        self.nx, self.ny = nx, ny
+        self.n_rays = plan.n_rays
+        counts = np.ascontiguousarray(plan.counts, np.int64).reshape(-1)
+        self._counts = counts
+        self._cells = CellIndex.of(counts)
+        self._geo = geometry_vector(scene, target, nx, ny)
+        self._order = FilePermutation.of(self.n_rays, seed=seed, frame=frame)
+        self._stratified = plan.sampler == "stratified"
+        dims = [(Purpose.PIXEL_POINT, 0), (Purpose.PIXEL_POINT, 1), (Purpose.APERTURE_POINT, 0),
+                (Purpose.APERTURE_POINT, 1), (Purpose.WAVELENGTH, 0)]  # fmt: skip
+        self._jitter = np.array([stream_key(seed, frame, p, d) for p, d in dims], np.uint64)
+        self._strata = np.stack([round_keys(seed, frame, Purpose.STRATUM, d, STRATUM_ROUNDS) for d in range(_DIMS)])
+        self._accept = np.uint64(stream_key(seed, frame, Purpose.ACCEPT))
+        self._retry = np.uint64(stream_key(seed, frame, Purpose.RETRY))
+        self._systematic = stream_key(seed, frame, Purpose.SYSTEMATIC)
+        self._grid = plan.grid_nm
+        self._bands = plan.bands
+        if plan.bands is not None:
+            self._integrate = plan.bands.integration_matrix(self._grid)
+            self._centres = plan.bands.centres_nm
+            self._cmf_centres = cmfs_at(self._centres)
+            width = 2 * plan.bands.n
+        else:
+            width = self._grid.size
+        # Per-pixel tables: rows of the lit pixels, kept for the whole image when they fit.
+        self._lit = np.flatnonzero(counts > 0)
+        self._row_of = np.full(counts.size, -1, np.int64)
+        self._row_of[self._lit] = np.arange(self._lit.size)
+        self._cache = self._lit.size * width * 8 <= TABLE_BUDGET_BYTES
+        self._tables: tuple[np.ndarray, np.ndarray] | None = None
+        self._lock = threading.Lock()
+        self._inexact = np.zeros(self._lit.size, bool) if plan.bands is not None else None
+        self._max_err = 0.0
+
+    # -- per-pixel tables ------------------------------------------------------------------
+
+    def _build(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tables of the given pixels: band mode ``(M, flux)``, continuous ``(cdf, cdf)``."""
+        parts_a, parts_b = [], []
+        for a in range(0, pixels.size, TABLE_BLOCK):
+            ta, tb = self._build_block(pixels[a : a + TABLE_BLOCK])
+            parts_a.append(ta)
+            parts_b.append(tb)
+        if not parts_a:
+            w = 2 * self._bands.n if self._bands is not None else self._grid.size
+            return np.zeros((0, w)), np.zeros((0, w))
+        return np.concatenate(parts_a), np.concatenate(parts_b)
+
+    def _build_block(self, pix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        plan = self.plan
+        spectra = np.maximum(np.asarray(plan.model.evaluate(self._grid, index=pix), np.float64), 0.0)
+        if self._bands is None:
+            h = np.diff(self._grid)
+            cell = 0.5 * (spectra[:, 1:] + spectra[:, :-1]) * h
+            cdf = np.zeros((pix.size, self._grid.size))
+            np.cumsum(cell, axis=1, out=cdf[:, 1:])
+            total = cdf[:, -1:].copy()
+            flat = total[:, 0] <= 0
+            cdf /= np.where(total > 0, total, 1.0)
+            cdf[flat] = np.linspace(0.0, 1.0, self._grid.size)  # no power: a uniform density
+            cdf[:, -1] = 1.0
+            return cdf, cdf
+        assert plan.target_xyz is not None  # band plans always carry their colours
+        xyz = plan.target_xyz[pix]
+        w0, _ = xyz_matched_weights(spectra @ self._integrate.T, xyz, self._cmf_centres)
+        total = w0.sum(axis=1)
+        cdf = np.cumsum(w0, axis=1) / np.where(total > 0, total, 1.0)[:, None]
+        cdf[:, -1] = 1.0
+        n = self._counts[pix].astype(np.float64)
+        u = uniforms(self._systematic, pix)
+        # Systematic sampling: ray k takes the band b with M_{b-1} ≤ k < M_b.
+        cum = np.clip(np.ceil(cdf * n[:, None] - u[:, None]), 0.0, n[:, None])
+        cum[:, -1] = n
+        m = np.diff(cum, axis=1, prepend=0.0)
+        prior = m * (total / n)[:, None]
+        w, _ = xyz_matched_weights(prior, xyz, self._cmf_centres)
+        active = prior > 0
+        ratio = np.where(active, w / np.where(active, prior, 1.0), 1.0)
+        err = np.abs(w @ self._cmf_centres - xyz).max(axis=1) / np.maximum(xyz[:, 1], 1e-300)
+        inexact = (np.abs(ratio - 1.0) > MAX_CORRECTION).any(axis=1) | (err > 1e-6)
+        w[inexact] = prior[inexact]
+        assert self._inexact is not None
+        self._inexact[self._row_of[pix]] = inexact
+        self._max_err = max(self._max_err, float(err[~inexact].max(initial=0.0)))
+        fbar = mean_projected_solid_angle(self.scene, self.target, self.nx, self.ny, pix)
+        flux = np.divide(w, m, out=np.zeros_like(w), where=m > 0) * (plan.pixel_area_m2 * fbar)[:, None]
+        if plan.photometric:
+            flux *= K_M * self._cmf_centres[:, 1]
+        return cum, flux
+
+    def _tables_for(self, pix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tables and the table row of each ray's pixel."""
+        if self._cache:
+            with self._lock:
+                if self._tables is None:
+                    self._tables = self._build(self._lit)
+            return self._tables[0], self._tables[1], self._row_of[pix]
+        unique = np.unique(pix)
+        ta, tb = self._build(unique)
+        return ta, tb, np.searchsorted(unique, pix)
+
+    def match_report(self) -> MatchReport:
+        """Band mode: inexact pixels among those generated so far, and the largest error."""
+        unmatched = 0 if self._inexact is None else int(self._inexact.sum())
+        return MatchReport(unmatched=unmatched, max_relative_error=self._max_err)
+
+    # -- rays ------------------------------------------------------------------------------
+
+    def rays(self, start: int, stop: int) -> RayBatch:
+        """File positions ``start:stop`` (the same rays whatever else is generated)."""
+        if not 0 <= start <= stop <= self.n_rays:
+            raise ValueError(f"rays {start}:{stop} outside 0:{self.n_rays}")
+        m = stop - start
+        gen = np.empty(m, np.uint64)
+        pix = np.empty(m, np.int64)
+        c = self._cells
+        _locate(start, stop, self.n_rays, self._order.bits, self._order.keys, c.starts, c.guide, c.bucket, gen, pix)
+        ta, tb, trow = self._tables_for(pix)
+        rec, f32, i32 = record_views(m)
+        common = (gen, pix, trow, c.starts, self.nx, self._geo, self._jitter, self._strata, self._stratified)
+        if self._bands is not None:
+            _banded(*common, ta, tb, self._centres, self._accept, self._retry, f32, i32)
+            return RayBatch.from_records(rec)
+        lam = np.empty(m)
+        _continuous(*common, ta, self._grid, lam, f32, i32)
+        # Φ = L_p(λ)/q(λ) · A_p · G/n_p: the kernel wrote A_p·G/(n_p·q); L_p(λ) from the model.
+        value = np.asarray(self.plan.model.evaluate_at(lam, pix), np.float64)
+        flux = f32[:, 6].astype(np.float64) * value * self.plan.pixel_area_m2
+        if self.plan.photometric:
+            from specsource.spectra._colorimetry import cmfs_at
+
+            flux *= K_M * cmfs_at(lam)[:, 1]
+        f32[:, 6] = flux
+        f32[:, 7] = lam
+        return RayBatch.from_records(rec)
+
+
+@nb.njit(cache=True, nogil=True)
+def _locate(start, stop, n, bits, pkeys, starts, guide, bucket, gen, pix):  # pragma: no cover
+    m = stop - start
+    for j in range(m):
+        gen[j] = feistel_walk(np.uint64(start + j), np.uint64(n), bits, pkeys, np.uint64(0))
+    order = locality_order(gen, n) if starts.size > LOCALITY_CELLS else np.arange(m)
+    for i in range(m):
+        j = order[i]
+        pix[j] = find_cell(np.int64(gen[j]), starts, guide, bucket)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _dim(d, g, k, n, p, jitter, strata, stratified):  # pragma: no cover
+    """Dimension ``d`` of ray ``k`` of ``n`` in pixel ``p``: ``(σ_d(k) + ξ)/n`` or ``ξ``."""
+    xi = uniform(jitter[d], g)
+    if stratified:
+        return (stratum(k, n, strata[d], p) + xi) / n
+    return xi
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _g_bound(geo, row, col):  # pragma: no cover
+    """An upper bound of ``G = A_a cos θ cos θ_a / r²`` over a pixel and the aperture.
+
+    With ``D`` the largest distance of an aperture point from the scene plane and ``E``
+    that of a pixel point from the aperture plane, ``cos θ ≤ D/r`` and ``cos θ_a ≤ E/r``;
+    ``r`` is at least the distance between the pixel's and the aperture's bounding
+    spheres and at least the aperture's distance from the scene plane.  Tight for small
+    distant apertures (the bound is then ``G`` at the nearest points), valid for any."""
+    s = ((col + 0.5) / geo[31] - 0.5) * geo[9]
+    t = (0.5 - (row + 0.5) / geo[32]) * geo[10]
+    c0 = s * geo[3] + t * geo[6] + geo[0] - geo[14]
+    c1 = s * geo[4] + t * geo[7] + geo[1] - geo[15]
+    c2 = s * geo[5] + t * geo[8] + geo[2] - geo[16]
+    dist = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    r = max(dist - geo[34] - geo[35], geo[36])
+    e = abs(c0 * geo[27] + c1 * geo[28] + c2 * geo[29]) + geo[35]
+    return geo[30] * min(1.0, geo[33] / r) * min(1.0, e / r) / (r * r) * (1.0 + 1e-9)
+
+
+@nb.njit(cache=True, nogil=True)
+def _banded(gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cum, flux, centres, accept, retry, f32, i32):  # pragma: no cover
+    nb_ = centres.size
+    for j in range(gen.size):
+        g = gen[j]
+        p = pix[j]
+        k = np.int64(g) - starts[p]
+        n = starts[p + 1] - starts[p]
+        t = trow[j]
+        band = 0
+        while band < nb_ - 1 and k >= cum[t, band]:
+            band += 1
+        row = p // nx
+        col = p - row * nx
+        # Try 0: the stratified point; then counter-keyed fresh uniforms until accepted.
+        a = _dim(0, g, k, n, p, jitter, strata, stratified)
+        b = _dim(1, g, k, n, p, jitter, strata, stratified)
+        u1 = _dim(2, g, k, n, p, jitter, strata, stratified)
+        u2 = _dim(3, g, k, n, p, jitter, strata, stratified)
+        bound = _g_bound(geo, row, col)
+        y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
+        tries = 0
+        while uniform(accept, mix64(g + np.uint64(tries) * np.uint64(0x9E3779B97F4A7C15))) * bound >= gw:
+            tries += 1
+            if tries >= MAX_TRIES:
+                break
+            key = hash64(retry, np.uint64(tries))
+            a = uniform(key ^ jitter[0], g)
+            b = uniform(key ^ jitter[1], g)
+            u1 = uniform(key ^ jitter[2], g)
+            u2 = uniform(key ^ jitter[3], g)
+            y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
+        f32[j, 0] = y0
+        f32[j, 1] = y1
+        f32[j, 2] = y2
+        f32[j, 3] = d0
+        f32[j, 4] = d1
+        f32[j, 5] = d2
+        f32[j, 6] = flux[t, band]
+        f32[j, 7] = centres[band]
+        i32[j, 8] = row
+        i32[j, 9] = col
+
+
+@nb.njit(cache=True, nogil=True)
+def _continuous(gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cdf, grid, lam, f32, i32):  # pragma: no cover
+    last = grid.size - 1
+    for j in range(gen.size):
+        g = gen[j]
+        p = pix[j]
+        k = np.int64(g) - starts[p]
+        n = starts[p + 1] - starts[p]
+        t = trow[j]
+        row = p // nx
+        col = p - row * nx
+        a = _dim(0, g, k, n, p, jitter, strata, stratified)
+        b = _dim(1, g, k, n, p, jitter, strata, stratified)
+        u1 = _dim(2, g, k, n, p, jitter, strata, stratified)
+        u2 = _dim(3, g, k, n, p, jitter, strata, stratified)
+        uw = _dim(4, g, k, n, p, jitter, strata, stratified)
+        y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
+        # The grid cell c with cdf[c] <= uw < cdf[c + 1] (cdf[0] = 0, cdf[last] = 1).
+        lo = 0
+        hi = last - 1
+        while lo < hi:
+            mid = (lo + hi + 1) >> 1
+            if cdf[t, mid] <= uw:
+                lo = mid
+            else:
+                hi = mid - 1
+        width = cdf[t, lo + 1] - cdf[t, lo]
+        h = grid[lo + 1] - grid[lo]
+        frac = (uw - cdf[t, lo]) / width
+        frac = min(max(frac, 0.0), 1.0)
+        lam[j] = grid[lo] + frac * h
+        f32[j, 0] = y0
+        f32[j, 1] = y1
+        f32[j, 2] = y2
+        f32[j, 3] = d0
+        f32[j, 4] = d1
+        f32[j, 5] = d2
+        # G/(n·q) with q = width/h; the caller multiplies by L_p(λ)·A_p.
+        f32[j, 6] = gw * h / (width * n)
+        i32[j, 8] = row
+        i32[j, 9] = col
+
+
+@nb.njit(cache=True, nogil=True)
+def _strata_np(k, n, keys, pixel, out):  # pragma: no cover
+    for i in range(k.size):
+        out[i] = stratum(k[i], n, keys, pixel)
+
+
+def _strata_of(k: np.ndarray, n: int, keys: np.ndarray, pixel: int) -> np.ndarray:
+    """``σ(k)`` of the stratified sampler for NumPy callers (tests)."""
+    kk = np.ascontiguousarray(k, np.int64)
+    out = np.empty(kk.size, np.int64)
+    _strata_np(kk, np.int64(n), keys, np.int64(pixel), out)
+    return out
 
 
 def iter_spectral_rays(
@@ -157,160 +473,34 @@ def iter_spectral_rays(
     chunk_rays: int = 1 << 18,
     frame: int = 0,
     workers: int | None = None,
-) -> Iterator[tuple[RayBatch, np.ndarray]]:
-    """Generate the rays of a spectral plan in chunks, with their file-order keys.
+    start: int = 0,
+    stop: int | None = None,
+) -> Iterator[RayBatch]:
+    """The rays of a spectral plan in file order, in chunks.
 
     Parameters
     ----------
     plan
-        From :func:`specsource.source.plan_spectral`.
+        From :func:`specsource.sampling.spectral_plan.plan_spectral`.
     scene, target
         Geometry.
     seed, frame
-        Stream keys.
+        Key the random numbers and the file order.
     chunk_rays
-        About how many rays per chunk (chunks hold whole pixels).
+        Most rays per batch.
     workers
         Threads; the output does not depend on it.
+    start, stop
+        File positions wanted (default: all).
 
     Yields
     ------
-    batch : RayBatch
-    keys : (N,) ndarray of float64
+    RayBatch
+        The concatenation is the file's rays ``start:stop`` whatever ``chunk_rays`` and
+        ``workers``.  Band mode: ``plan.match`` holds the colour report afterwards.
     """
-    from specsource.spectra._colorimetry import cmfs_at
-
-    target.check_one_side_of(scene)
-    ny, nx = plan.counts.shape
-    grid = plan.grid_nm
-    stratified = plan.sampler == "stratified"
-    bands = plan.bands
-    if bands is not None:
-        integrate = bands.integration_matrix(grid)
-        centres = bands.centres_nm
-        cmf_centres = cmfs_at(centres)
-
-    def generate(task: BlockTask) -> tuple[RayBatch, np.ndarray]:
-        rows, cols = task.pixel_slice()
-        counts = plan.counts[rows, cols]
-        bw = counts.shape[1]
-        cells, reps = _cell_reps(counts.reshape(-1), task)
-        n = task.n
-        starts = np.repeat(np.cumsum(reps) - reps, reps)
-        sizes = np.repeat(reps, reps)
-        group = np.repeat(np.arange(cells.size), reps)
-        row_c = rows.start + cells // bw
-        col_c = cols.start + cells % bw
-        pixel = row_c * nx + col_c  # global flat pixel index
-        row, col = np.repeat(row_c, reps), np.repeat(col_c, reps)
-
-        def uniform(purpose: Purpose, dims: int) -> list[np.ndarray]:
-            # Two draws per ray and dimension, laid out ray by ray so that a chunk's draws
-            # are the same whatever the chunking.
-            u = task.rng(seed, purpose, 2 * dims, frame=frame).random((n, 2 * dims))
-            if stratified:
-                return [lhs(u[:, 2 * i], u[:, 2 * i + 1], starts, sizes) for i in range(dims)]
-            return [u[:, 2 * i + 1] for i in range(dims)]
-
-        a, b = uniform(Purpose.PIXEL_POINT, 2)
-        u1, u2 = uniform(Purpose.APERTURE_POINT, 2)
-        (uw,) = uniform(Purpose.WAVELENGTH, 1)
-        keys = task.rng(seed, Purpose.ORDER_KEY, 1, frame=frame).random(n)
-        x = scene.pixel_points_mm(nx, ny, row, col, a, b).T
-        y = target.sample_points_mm(u1, u2).T
-        d, g = ray_geometry(x, y, scene, target)
-
-        spectra = plan.model.evaluate(grid, index=pixel).astype(np.float64)  # (pixels, G)
-        spectra = np.maximum(spectra, 0.0)
-        if bands is None:
-            wl, flux = _continuous(spectra, grid, group, uw, plan, pixel, reps, g)
-        else:
-            assert plan.target_xyz is not None  # band plans always carry their colours
-            xyz = plan.target_xyz[pixel]
-            wl, flux = _banded(spectra @ integrate.T, xyz, cmf_centres, centres, group, reps, uw, g, plan)
-        if plan.photometric:
-            flux = flux * (K_M * cmfs_at(wl)[:, 1])
-        batch = RayBatch(
-            x_mm=y[0], y_mm=y[1], z_mm=y[2], l=d[0], m=d[1], n=d[2], flux=flux, wavelength_nm=wl, row=row, col=col
-        )
-        return batch, keys
-
-    # A spectral ray needs several times the temporaries of an rgb3 ray: smaller tasks keep the
-    # memory of the tasks in flight (threads × window) bounded; the output does not change.
-    tasks = block_tasks(plan.counts, min(chunk_rays, SPECTRAL_TASK_RAYS), whole_pixels=True)
-    yield from ordered_map(generate, tasks, workers=workers)
-
-
-def _continuous(
-    spectra: np.ndarray,
-    grid: np.ndarray,
-    group: np.ndarray,
-    u: np.ndarray,
-    plan: SpectralPlan,
-    pixel: np.ndarray,
-    reps: np.ndarray,
-    g: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Wavelengths drawn from each pixel's spectrum (piecewise-constant pdf) and fluxes."""
-    h = np.diff(grid)
-    cell_power = 0.5 * (spectra[:, 1:] + spectra[:, :-1]) * h  # (pixels, G-1)
-    total = cell_power.sum(axis=1)
-    cdf = np.cumsum(cell_power, axis=1) / np.where(total > 0, total, 1.0)[:, None]
-    cdf[:, -1] = 1.0
-    # One search over all pixels: offset each pixel's CDF by its index.
-    offset = np.arange(spectra.shape[0])[:, None] * 2.0
-    k = np.searchsorted((cdf + offset).reshape(-1), u + 2.0 * group, side="right")
-    k = np.minimum(k - group * cdf.shape[1], cdf.shape[1] - 1)
-    lo_cdf = np.where(k > 0, cdf[group, np.maximum(k - 1, 0)], 0.0)
-    frac = (u - lo_cdf) / np.maximum(cdf[group, k] - lo_cdf, 1e-300)
-    wl = grid[k] + np.clip(frac, 0.0, 1.0) * h[k]
-    q = cell_power[group, k] / (h[k] * total[group])  # pdf of the drawn wavelength, nm⁻¹
-    value = plan.model.evaluate_at(wl, pixel[group]).astype(np.float64)
-    flux = value / q * (plan.pixel_area_m2 * g / reps[group])
-    return wl, flux
-
-
-def _banded(
-    band_power: np.ndarray,
-    target_xyz: np.ndarray,
-    cmf_centres: np.ndarray,
-    centres: np.ndarray,
-    group: np.ndarray,
-    reps: np.ndarray,
-    u: np.ndarray,
-    g: np.ndarray,
-    plan: SpectralPlan,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Band choice over the colour-corrected weights, then the exact correction and fluxes."""
-    n_bands = centres.size
-    w0, _ = xyz_matched_weights(band_power, target_xyz, cmf_centres)
-    cdf = np.cumsum(w0, axis=1)
-    total = cdf[:, -1]
-    cdf = cdf / np.where(total > 0, total, 1.0)[:, None]
-    cdf[:, -1] = 1.0
-    offset = np.arange(w0.shape[0])[:, None] * 2.0
-    band = np.searchsorted((cdf + offset).reshape(-1), u + 2.0 * group, side="right") - group * n_bands
-    band = np.clip(band, 0, n_bands - 1)
-    # Skip bands of zero weight that a rounding edge could select.
-    band = np.where(w0[group, band] > 0, band, np.argmax(w0[group] > 0, axis=1))
-    m = np.zeros_like(w0)
-    np.add.at(m, (group, band), 1.0)
-    prior = m * (total / reps)[:, None]
-    w, _ = xyz_matched_weights(prior, target_xyz, cmf_centres)
-    # A pixel whose rays missed bands its colour needs could only be matched by inflating
-    # the bands it has: it keeps its prior (the unbiased estimate of its band powers).
-    active = prior > 0
-    ratio = np.where(active, w / np.where(active, prior, 1.0), 1.0)
-    err = np.abs(w @ cmf_centres - target_xyz).max(axis=1) / np.maximum(target_xyz[:, 1], 1e-300)
-    inexact = (np.abs(ratio - 1.0) > MAX_CORRECTION).any(axis=1) | (err > 1e-6)
-    w[inexact] = prior[inexact]
-    exact_err = err[~inexact]
-    plan.match.append(
-        MatchReport(unmatched=int(inexact.sum()), max_relative_error=float(exact_err.max(initial=0.0)))
-    )
-    # Normalise G within each (pixel, band) group to the pixel's mean.
-    gsum_pb = np.zeros_like(w0)
-    np.add.at(gsum_pb, (group, band), g)
-    gmean_p = np.bincount(group, weights=g, minlength=w0.shape[0]) / reps
-    per_ray = w[group, band] / gsum_pb[group, band] * g * gmean_p[group]
-    return centres[band], per_ray * plan.pixel_area_m2
+    gen = SpectralGenerator(plan, scene, target, seed=seed, frame=frame)
+    stop = gen.n_rays if stop is None else min(int(stop), gen.n_rays)
+    yield from in_file_order(lambda r: gen.rays(*r), max(0, int(start)), stop, chunk_rays=chunk_rays, workers=workers)
+    if plan.bands is not None:
+        plan.match[:] = [gen.match_report()]
