@@ -354,3 +354,50 @@ def test_chunks_of_one_block_seven_blocks_or_the_whole_image_give_the_same_rays(
     whole = run(plan.n_rays)
     assert run(one_block) == whole
     assert run(7 * one_block) == whole
+
+
+def test_band_mode_aperture_points_follow_the_geometric_weight():
+    """Band mode draws (scene point, aperture point) with density ∝ G, each ray carrying its
+    group's constant flux: for a tiny pixel 80 mm from a 40 mm disk, s = (ρ/R)² has density
+    ∝ 1/(d² + R² s)² (G = A d²/r⁴), not the uniform density of the proposals (chi-square)."""
+    d, radius = 80.0, 40.0
+    scene = Scene(width_mm=0.01, height_mm=0.01, origin_mm=(0, 0, -d))
+    target = Target(center_mm=(0, 0, 0), radius_mm=radius)
+    _, _, rays = generate(np.full((1, 1, 3), 0.5), scene=scene, target=target,
+                          options={"rays-per-pixel": 20_000, "bands": 8, "sampler": "random"})  # fmt: skip
+    s = (rays.x_mm.astype(np.float64) ** 2 + rays.y_mm.astype(np.float64) ** 2) / radius**2
+    edges = np.linspace(0, 1, 21)
+    cdf = 1 - 1 / (1 + radius**2 * edges / d**2)  # ∫ ds/(d² + R² s)², normalised below
+    expected = np.diff(cdf) / cdf[-1] * len(rays)
+    observed = np.histogram(s, bins=edges)[0]
+    assert stats.chisquare(observed, expected).pvalue > 1e-3
+    assert stats.chisquare(observed).pvalue < 1e-10  # the uniform proposal would fail
+    # One band, one flux: rays of a (pixel, band) group carry the same flux.
+    for wl in np.unique(rays.wavelength_nm):
+        flux = rays.flux[rays.wavelength_nm == wl]
+        assert flux.min() == flux.max()
+
+
+def test_band_counts_follow_the_band_weights_with_systematic_sampling():
+    """Over a uniform patch, rays per band are n·w_b/Σw (chi-square), and per pixel each band
+    gets ⌊·⌋ or ⌈·⌉ of its expected count (systematic sampling)."""
+    from specsource.sampling.bands import xyz_matched_weights
+    from specsource.spectra._colorimetry import cmfs_at
+
+    rgb = np.full((4, 5, 3), (0.6, 0.3, 0.2))
+    plan, _, rays = generate(rgb, scene=SCENE, target=TARGET, options={"rays-per-pixel": 333, "bands": 12})
+    bands = plan.bands
+    spectra = plan.model.evaluate(plan.grid_nm, index=np.arange(20)).astype(np.float64)
+    w0, _ = xyz_matched_weights(spectra @ bands.integration_matrix(plan.grid_nm).T, plan.target_xyz[:20],
+                                cmfs_at(bands.centres_nm))  # fmt: skip
+    share = w0 / w0.sum(axis=1, keepdims=True)
+    which = np.argmin(np.abs(rays.wavelength_nm[:, None] - bands.centres_nm[None, :]), axis=1)
+    pixel = rays.row.astype(np.int64) * 5 + rays.col
+    n = plan.counts.reshape(-1)
+    for p in range(20):
+        got = np.bincount(which[pixel == p], minlength=bands.n)
+        assert np.all(np.abs(got - n[p] * share[p]) < 1 + 1e-9)
+    observed = np.bincount(which, minlength=bands.n)
+    expected = (n[:, None] * share).sum(axis=0)
+    keep = expected > 0
+    assert stats.chisquare(observed[keep], expected[keep] * observed.sum() / expected[keep].sum()).pvalue > 1e-3
