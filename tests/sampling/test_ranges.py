@@ -64,7 +64,7 @@ def test_rays_of_a_file_prefix_are_spread_over_the_image():
     job = specsource.plan(EXAMPLE, mode="rgb3", rays_per_pixel=20, seed=2)
     first = next(iter(job.rays(0, job.n_rays // 100)))
     counts = job.allocation.counts.sum(axis=2)
-    ny, nx = counts.shape
+    nx = counts.shape[1]
     expected = np.array([counts[:, : nx // 2].sum(), counts[:, nx // 2 :].sum()], np.float64)
     observed = np.array([(first.col < nx // 2).sum(), (first.col >= nx // 2).sum()])
     from scipy import stats

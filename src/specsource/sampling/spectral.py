@@ -366,7 +366,10 @@ def _g_bound(geo, row, col):  # pragma: no cover
 @nb.njit(cache=True, nogil=True)
 def _banded(gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cum, flux, centres, accept, retry, f32, i32):  # pragma: no cover
     nb_ = centres.size
-    for j in range(gen.size):
+    # Rays of one pixel together: its table row stays in cache (results do not change).
+    order = locality_order(gen, np.uint64(starts[-1]))
+    for i in range(gen.size):
+        j = order[i]
         g = gen[j]
         p = pix[j]
         k = np.int64(g) - starts[p]
@@ -410,7 +413,10 @@ def _banded(gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cum, fl
 @nb.njit(cache=True, nogil=True)
 def _continuous(gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cdf, grid, lam, f32, i32):  # pragma: no cover
     last = grid.size - 1
-    for j in range(gen.size):
+    # Rays of one pixel together: its table row stays in cache (results do not change).
+    order = locality_order(gen, np.uint64(starts[-1]))
+    for i in range(gen.size):
+        j = order[i]
         g = gen[j]
         p = pix[j]
         k = np.int64(g) - starts[p]
