@@ -96,13 +96,14 @@ def _case(image: Path, options: dict[str, Any], repeat: int, tmp: Path) -> dict[
 
 def _compile_cost() -> dict[str, float]:
     """First call in a fresh process with an empty numba cache, then with a warm cache."""
+    img = str(IMAGE)
     code = (
         "import time, specsource; t=time.perf_counter();"
-        "j=specsource.plan(%r, rays=2000, bands=8, seed=1); sum(len(b) for b in j.rays());"
-        "j=specsource.plan(%r, mode='rgb3', rays_per_pixel=1, seed=1); sum(len(b) for b in j.rays());"
-        "j=specsource.plan(%r, rays=2000, seed=1); sum(len(b) for b in j.rays());"
+        f"j=specsource.plan({img!r}, rays=2000, bands=8, seed=1); sum(len(b) for b in j.rays());"
+        f"j=specsource.plan({img!r}, mode='rgb3', rays_per_pixel=1, seed=1); sum(len(b) for b in j.rays());"
+        f"j=specsource.plan({img!r}, rays=2000, seed=1); sum(len(b) for b in j.rays());"
         "print(time.perf_counter()-t)"
-    ) % (str(IMAGE), str(IMAGE), str(IMAGE))
+    )
     out = {}
     with tempfile.TemporaryDirectory() as cache:
         env = os.environ | {"NUMBA_CACHE_DIR": cache, "PYTHONPATH": str(REPO / "src")}

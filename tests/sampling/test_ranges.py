@@ -3,6 +3,7 @@ chunk size or thread count, has the bytes of a serial run."""
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,7 @@ def test_ranges_out_of_order_concatenate_to_the_serial_file(case, monkeypatch):
     job = specsource.plan(EXAMPLE, chunk_rays=613, **options)
     cuts = [0, 1, 999, 1000, 2345, n - 1, n]
     parts = {}
-    for a, b in reversed(list(zip(cuts[:-1], cuts[1:], strict=True))):
+    for a, b in reversed(list(itertools.pairwise(cuts))):
         parts[a] = _bytes(job.rays(a, b))
     assert b"".join(parts[a] for a in sorted(parts)) == whole
     assert _bytes(job.rays()) == whole
@@ -70,3 +71,20 @@ def test_rays_of_a_file_prefix_are_spread_over_the_image():
     from scipy import stats
 
     assert stats.chisquare(observed, expected / expected.sum() * observed.sum()).pvalue > 1e-3
+
+
+@pytest.mark.parametrize("bands", [None, 8])
+def test_tables_per_range_give_the_bytes_of_whole_image_tables(bands, monkeypatch):
+    """Images whose per-pixel tables do not fit the budget build them per range: same rays,
+    same colour report."""
+    import specsource.sampling.spectral as spectral
+
+    options = {"rays": 6000, "seed": 4, "chunk_rays": 1000, **({"bands": bands} if bands else {})}
+    cached = specsource.plan(EXAMPLE, **options)
+    whole = _bytes(cached.rays())
+    monkeypatch.setattr(spectral, "TABLE_BUDGET_BYTES", 0)
+    job = specsource.plan(EXAMPLE, **options)
+    assert not job._generator._cache
+    assert _bytes(job.rays()) == whole
+    if bands:
+        assert job.allocation.match == cached.allocation.match
