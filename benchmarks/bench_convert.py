@@ -131,7 +131,7 @@ def bench(cases: list[tuple[str, int, dict]], repeat: int) -> dict:
                 key=lambda b: b["seconds"],
             )
             (Path(tmp) / "base.bin").unlink()
-            (Path(tmp) / "rays.json").unlink(missing_ok=True)
+            (Path(tmp) / f"rays{suffix}.json").unlink(missing_ok=True)
             rows.append(
                 {
                     "mode": _label(extra),

@@ -594,7 +594,7 @@ class Job:
         -------
         ConvertResult
         """
-        from specsource.formats import open_writer, write_sidecar
+        from specsource.formats import open_writer
 
         start = time.perf_counter()
         output = Path(output)
@@ -620,16 +620,10 @@ class Job:
                 "data_reference": str(img.path),
                 "additional_info": options_record,
             }
-        t_write = time.perf_counter()
-        with open_writer(output, fmt, description=description, units=cfg.units, **extra) as writer:
-            for batch in rays:
-                writer.write(batch)
-                step(len(batch))
-        self.timings["write"] = time.perf_counter() - t_write - self.timings.get("generate", 0.0)
-        summary = writer.summary
-        sidecar = write_sidecar(
-            output,
-            {
+
+        def sidecar_record(summary: Any) -> dict[str, Any]:
+            # called by the writer at close; it adds the file's name, size and SHA-256
+            return {
                 "specsource": __version__,
                 "file": output.name,
                 "format": fmt,
@@ -653,8 +647,24 @@ class Job:
                 "total_flux": summary.total_flux,
                 "units": cfg.units,
                 "rays_per_wavelength": _wavelength_record(self.rays_per_wavelength, summary),
-            },
-        )
+            }
+
+        t_write = time.perf_counter()
+        with open_writer(
+            output,
+            fmt,
+            description=description,
+            units=cfg.units,
+            metadata=sidecar_record,
+            protect=(img.path,),
+            **extra,
+        ) as writer:
+            for batch in rays:
+                writer.write(batch)
+                step(len(batch))
+        self.timings["write"] = time.perf_counter() - t_write - self.timings.get("generate", 0.0)
+        summary = writer.summary
+        sidecar = summary.sidecar
         return ConvertResult(
             path=output,
             sidecar=sidecar,

@@ -74,5 +74,5 @@ def test_demo_quick(cli, tmp_path):
     r = cli("demo", "--output-dir", tmp_path, "--quick")
     assert r.code == 0, r.err
     assert (tmp_path / "TestBitmapOneRayPerPixel.txt").is_file()
-    assert (tmp_path / "TestBitmapOneRayPerPixel.json").is_file()
+    assert (tmp_path / "TestBitmapOneRayPerPixel.txt.json").is_file()
     assert "44471 rays" in r.out

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,6 +13,7 @@ from raysamples import normalised, random_batch
 
 from specsource.errors import RayFileError
 from specsource.formats import (
+    SidecarWarning,
     open_writer,
     probe_rays,
     read_rays,
@@ -92,45 +94,54 @@ def test_sidecar_round_trip(tmp_path: Path) -> None:
         "source": Path("/data/img.png"),
     }
     written = write_sidecar(ray_file, payload)
-    assert written == sidecar_path(ray_file) == tmp_path / "scene.json"
-    assert read_sidecar(ray_file) == {
+    assert written == sidecar_path(ray_file) == tmp_path / "scene.sdf.json"
+    assert read_sidecar(ray_file) == {  # no ray file yet: its name only (unverified)
         "version": "0.1.0",
         "seed": 42,
         "image_size": [150, 100],
         "scene": {"width_mm": 3000.0, "centre_mm": [0.0, 0.0, -10000.0]},
         "source": "/data/img.png",
+        "file": "scene.sdf",
     }
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.json"]  # no temp left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.sdf.json"]  # no temp left
 
 
 def test_sidecar_errors(tmp_path: Path) -> None:
     assert read_sidecar(tmp_path / "none.npy") is None
-    with pytest.raises(RayFileError, match=r"bad\.json: sidecar payload is not JSON"):
+    with pytest.raises(RayFileError, match=r"bad\.npy\.json: sidecar payload is not JSON"):
         write_sidecar(tmp_path / "bad.npy", {"x": object()})
     with pytest.raises(RayFileError, match="not JSON"):
         write_sidecar(tmp_path / "bad.npy", {"x": float("nan")})
     assert list(tmp_path.iterdir()) == []
-    (tmp_path / "broken.json").write_text("{not json")
-    with pytest.raises(RayFileError, match=r"broken\.json: not valid JSON"):
-        read_sidecar(tmp_path / "broken.npy")
-    (tmp_path / "list.json").write_text("[1, 2]")
-    with pytest.raises(RayFileError, match="expected an object"):
-        read_sidecar(tmp_path / "list.txt")
+    (tmp_path / "broken.npy.json").write_text("{not json")
+    with pytest.warns(SidecarWarning, match=r"broken\.npy\.json: sidecar ignored, not valid JSON"):
+        assert read_sidecar(tmp_path / "broken.npy") is None
+    (tmp_path / "list.txt.json").write_text("[1, 2]")
+    with pytest.warns(SidecarWarning, match="holds a JSON list, not an object"):
+        assert read_sidecar(tmp_path / "list.txt") is None
 
 
 def test_writer_metadata_goes_to_sidecar_on_close_only(tmp_path: Path) -> None:
     with open_writer(tmp_path / "ok.npy", metadata={"seed": 1}) as writer:
         writer.write(random_batch(2))
-    assert json.loads((tmp_path / "ok.json").read_text()) == {"seed": 1}
-    assert probe_rays(tmp_path / "ok.npy").metadata == {"seed": 1}
-    assert writer.summary.metadata == {"seed": 1}
+    data = (tmp_path / "ok.npy").read_bytes()
+    record = {
+        "seed": 1,
+        "file": "ok.npy",
+        "file_bytes": len(data),
+        "file_sha256": hashlib.sha256(data).hexdigest(),
+    }
+    assert json.loads((tmp_path / "ok.npy.json").read_text()) == record
+    assert probe_rays(tmp_path / "ok.npy").metadata == record
+    assert writer.summary.metadata == record
+    assert writer.summary.sidecar == tmp_path / "ok.npy.json"
     with pytest.raises(KeyError), open_writer(tmp_path / "bad.npy", metadata={"seed": 2}) as w:
         w.write(random_batch(2))
         raise KeyError("boom")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.json", "ok.npy"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.npy", "ok.npy.json"]
     with pytest.raises(RayFileError, match="not JSON"):
         open_writer(tmp_path / "x.npy", metadata={"bad": {1, object()}})
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.json", "ok.npy"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.npy", "ok.npy.json"]
 
 
 def test_probe_takes_units_from_the_sidecar(tmp_path: Path) -> None:

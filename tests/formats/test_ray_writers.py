@@ -274,8 +274,11 @@ def test_output_directory_problems(tmp_path: Path) -> None:
         open_writer(missing)
     assert str(err.value) == f"{missing}: output directory {missing.parent} does not exist"
     (tmp_path / "adir.sdf").mkdir()
-    with pytest.raises(RayFileError, match=r"adir\.sdf: is a directory"):
+    with pytest.raises(OptionError) as err2:
         open_writer(tmp_path / "adir.sdf")
+    assert str(err2.value) == (
+        f"--output: {tmp_path / 'adir.sdf'} is a directory; expected a regular file or a new name"
+    )
 
 
 @pytest.mark.skipif(

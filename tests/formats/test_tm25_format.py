@@ -182,7 +182,9 @@ def test_text_fields_default_from_metadata(tmp_path: Path) -> None:
     assert field(data, 0) == utf32_field("d")
     assert field(data, 7) == utf32_field('{"bands":3}')
     assert field(data, 8) == utf32_field("data/scene.png")
-    assert read_sidecar(tmp_path / "m.tm25ray") == metadata
+    record = read_sidecar(tmp_path / "m.tm25ray")
+    assert record is not None
+    assert {k: v for k, v in record.items() if not k.startswith("file")} == metadata
     data = write(tmp_path / "n.tm25ray", random_batch(1), metadata=metadata, data_reference="x")
     assert field(data, 8) == utf32_field("x")  # an explicit value wins
 

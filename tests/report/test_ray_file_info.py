@@ -10,7 +10,7 @@ import pytest
 
 import specsource
 from specsource.errors import SpecsourceError
-from specsource.formats import open_writer
+from specsource.formats import open_writer, write_sidecar
 from specsource.rays import RayBatch
 from specsource.report.rays import MAX_LISTED_WAVELENGTHS, ray_file_info
 
@@ -34,7 +34,8 @@ def test_summary_of_a_zemax_file(tmp_path):
     _write(path, [450, 550, 550, 650])
     info = ray_file_info(path)
     assert list(info) == ["path", "format", "n_rays", "total_flux", "units", "header",
-                          "wavelengths_nm", "bbox_mm", "direction_norm_max_error", "sidecar"]  # fmt: skip
+                          "wavelengths_nm", "bbox_mm", "direction_norm_max_error", "sidecar",
+                          "sidecar_path", "sidecar_note"]  # fmt: skip
     assert (info["path"], info["format"], info["n_rays"]) == (str(path), "zemax", 4)
     assert info["total_flux"] == pytest.approx(1.0) and info["units"] == "radiometric"
     assert info["wavelengths_nm"] == {"450": 1, "550": 2, "650": 1}
@@ -57,8 +58,21 @@ def test_many_wavelengths_are_a_histogram(tmp_path):
 def test_sidecar_is_read(tmp_path):
     path = tmp_path / "rays.sdf"
     _write(path, [500, 600])
-    (tmp_path / "rays.json").write_text(json.dumps({"seed": 3}))
-    assert ray_file_info(path)["sidecar"] == {"seed": 3}
+    (tmp_path / "rays.json").write_text(json.dumps({"seed": 3}))  # an older name, not naming it
+    assert ray_file_info(path)["sidecar"] is None
+    (tmp_path / "rays.json").write_text(json.dumps({"seed": 3, "file": "rays.sdf"}))
+    info = ray_file_info(path)  # an older sidecar naming the file: used, unverified
+    assert info["sidecar"] == {"seed": 3, "file": "rays.sdf"}
+    assert info["sidecar_path"] == str(tmp_path / "rays.json")
+    assert "without the ray file's size and digest; used unverified" in info["sidecar_note"]
+    write_sidecar(path, {"seed": 4})  # bound: rays.sdf.json wins
+    info = ray_file_info(path)
+    assert info["sidecar"]["seed"] == 4 and info["sidecar_note"] is None
+    assert info["sidecar_path"] == str(tmp_path / "rays.sdf.json")
+    _write(path, [500, 600, 700])  # replaced without its sidecar
+    info = ray_file_info(path)
+    assert info["sidecar"] is None and info["sidecar_path"] == str(tmp_path / "rays.sdf.json")
+    assert "sidecar ignored, it records" in info["sidecar_note"]
 
 
 def test_bad_file(tmp_path):

@@ -112,7 +112,7 @@ def manual_example(work_dir: str, rays_per_pixel: int = 150) -> dict[str, Any]:
     }
     for p in (out, warm):
         p.unlink(missing_ok=True)
-        p.with_suffix(".json").unlink(missing_ok=True)
+        p.with_name(p.name + ".json").unlink(missing_ok=True)  # its sidecar
     return row
 
 

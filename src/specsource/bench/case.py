@@ -221,8 +221,9 @@ def run_case(spec: dict[str, Any]) -> dict[str, Any]:
                 patch_px=spec.get("patch_px"),
             )
         )
-    for p in (out, out.with_suffix(".json"), work / f"warm-up{suffix}", work / "warm-up.json"):
+    for p in (out, work / f"warm-up{suffix}"):
         p.unlink(missing_ok=True)
+        p.with_name(p.name + ".json").unlink(missing_ok=True)  # its sidecar
     return row
 
 

@@ -145,7 +145,7 @@ def _interp_linear(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
 
 def _remove(path: Path) -> None:
     path.unlink(missing_ok=True)
-    path.with_suffix(".json").unlink(missing_ok=True)
+    path.with_name(path.name + ".json").unlink(missing_ok=True)  # its sidecar
 
 
 def dispersion_errors(

@@ -5,6 +5,7 @@ The facts are :func:`specsource.report.rays.ray_file_info`; this module prints t
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -16,7 +17,7 @@ __all__ = ["inspect_command", "upsample_report_lines"]
 def inspect_command(
     rayfile: Annotated[Path, typer.Argument(help="Ray file (.txt, .sdf, .dat, .tm25ray, .ray, .npy).")],
     format: Annotated[
-        str | None, typer.Option("--format", help="tracepro | zemax | tm25 | lighttools | npy (default: recognised from the content).")
+        str | None, typer.Option("--format", help="tracepro | zemax | tm25 | lighttools | npy: read it as this format, and refuse a file of another (default: recognised from the content).")
     ] = None,
     json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
@@ -47,7 +48,12 @@ def inspect_command(
                 "(" + ", ".join(f"{v:.4g}" for v in c) + ")" for c in (box["min"], box["max"])
             )
         )
-    print(f"sidecar     {'yes' if info['sidecar'] else 'no'}")
+    if info["sidecar"] is None:
+        print(f"sidecar     {'ignored' if info['sidecar_path'] else 'no'}")
+    else:
+        print(f"sidecar     {'yes (unverified)' if info['sidecar_note'] else 'yes'}")
+    if info["sidecar_note"]:
+        print(f"note: {info['sidecar_note']}", file=sys.stderr)
     sidecar = info["sidecar"] if isinstance(info["sidecar"], dict) else {}
     spectral = sidecar.get("spectral")
     report = spectral.get("upsample") if isinstance(spectral, dict) else None

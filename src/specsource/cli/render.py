@@ -7,15 +7,45 @@ Both are added to the application by :func:`register`.
 from __future__ import annotations
 
 import sys
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
-__all__ = ["register", "render_command", "run_render", "study_dispersion_command"]
+__all__ = [
+    "register",
+    "render_command",
+    "run_render",
+    "sidecar_notes",
+    "study_dispersion_command",
+]
 
 _LENS = "Lens"
 _IMAGE = "Image"
+
+
+@contextmanager
+def sidecar_notes() -> Iterator[None]:
+    """Print each ignored-sidecar warning as one ``note: ...`` line on standard error.
+
+    Other warnings are passed on as they came.
+    """
+    from specsource.formats import SidecarWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SidecarWarning)
+        try:
+            yield
+        finally:
+            held = list(caught)
+    for w in held:
+        if issubclass(w.category, SidecarWarning):
+            print(f"note: {w.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 def default_png_path(rayfile: Path, system: str) -> Path:
@@ -28,7 +58,7 @@ def render_command(
     rayfile: Annotated[
         Path,
         typer.Argument(
-            help="Ray file (.txt, .sdf, .dat, .npy); its JSON sidecar gives the geometry."
+            help="Ray file (.txt, .sdf, .dat, .npy); its JSON sidecar (<name>.json) gives the geometry."
         ),
     ],
     system: Annotated[
@@ -162,7 +192,10 @@ def run_render(
     for option, path in (("--output", png), ("--exr", exr)):
         if path is not None and not path.parent.is_dir():
             raise OptionError(option, f"{path}: directory {path.parent} does not exist")
-    with progress_bar("tracing rays", enabled=not (quiet or json_output)) as progress:
+    with (
+        sidecar_notes(),
+        progress_bar("tracing rays", enabled=not (quiet or json_output)) as progress,
+    ):
         result = render(
             rayfile,
             system,
@@ -274,15 +307,16 @@ def study_dispersion_command(
         files, labels = list(made.values()), list(made)
     if not files:
         raise OptionError("RAYFILES", "expected ray files of one scene, or --slit")
-    report = dispersion_study(
-        files,
-        output_dir,
-        labels=labels,
-        systems=tuple(s.strip() for s in systems.split(",") if s.strip()),
-        focus_wavelength_nm=focus_wavelength,
-        filter_spec=filter_spec,
-        reference=reference,
-    )
+    with sidecar_notes():
+        report = dispersion_study(
+            files,
+            output_dir,
+            labels=labels,
+            systems=tuple(s.strip() for s in systems.split(",") if s.strip()),
+            focus_wavelength_nm=focus_wavelength,
+            filter_spec=filter_spec,
+            reference=reference,
+        )
     if json_output:
         print_json(report)
     else:

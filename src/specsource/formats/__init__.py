@@ -20,12 +20,14 @@ only).  Readers recognise the format from the file's content, not its suffix.
 Modules: :mod:`~specsource.formats.writer` (the atomic streaming writer base),
 :mod:`~specsource.formats.reader` (the reader bases), :mod:`~specsource.formats.registry`
 (:data:`FORMATS` and the functions that dispatch through it),
-:mod:`~specsource.formats.sidecar` (the JSON sidecar), :mod:`~specsource.formats.records`
+:mod:`~specsource.formats.sidecar` (the JSON sidecar, bound to its file, and the
+commit that renames both into place), :mod:`~specsource.formats.records`
 (the float32 ray records the formats share), and one module per format.
 """
 
 from __future__ import annotations
 
+from specsource.formats._files import check_output
 from specsource.formats.lighttools import LightToolsReader, LightToolsWriter
 from specsource.formats.native import NpyReader, NpyWriter
 from specsource.formats.reader import RayFileInfo, RayReader
@@ -40,7 +42,14 @@ from specsource.formats.registry import (
     read_rays,
     register_format,
 )
-from specsource.formats.sidecar import read_sidecar, sidecar_path, write_sidecar
+from specsource.formats.sidecar import (
+    SidecarCheck,
+    SidecarWarning,
+    check_sidecar,
+    read_sidecar,
+    sidecar_path,
+    write_sidecar,
+)
 from specsource.formats.tm25 import TM25Reader, TM25Writer
 from specsource.formats.tracepro import TraceProReader, TraceProWriter
 from specsource.formats.writer import UNITS, RayWriter, WriteSummary
@@ -57,6 +66,8 @@ __all__ = [
     "RayFileInfo",
     "RayReader",
     "RayWriter",
+    "SidecarCheck",
+    "SidecarWarning",
     "TM25Reader",
     "TM25Writer",
     "TraceProReader",
@@ -65,6 +76,8 @@ __all__ = [
     "ZemaxReader",
     "ZemaxWriter",
     "bytes_per_ray",
+    "check_output",
+    "check_sidecar",
     "infer_format",
     "iter_rays",
     "open_writer",

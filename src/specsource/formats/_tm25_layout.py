@@ -128,9 +128,12 @@ def as_text(option: str, value: object) -> str:
     raise OptionError(option, f"expected text, got {type(value).__name__}")
 
 
-def metadata_defaults(metadata: Mapping[str, Any] | None) -> dict[str, Any]:
-    """Description fields taken from a convert()-style sidecar payload, when present."""
-    if not metadata:
+def metadata_defaults(metadata: object) -> dict[str, Any]:
+    """Description fields taken from a convert()-style sidecar payload, when present.
+
+    A payload given as a function (evaluated at close) gives none.
+    """
+    if not metadata or not isinstance(metadata, Mapping):
         return {}
     out: dict[str, Any] = {}
     image = metadata.get("image")

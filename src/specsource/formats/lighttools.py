@@ -109,6 +109,8 @@ class LightToolsWriter(WavelengthColumnWriter):
         ``"radiometric"`` (W, data type 0) or ``"photometric"`` (lm, data type 1).
     metadata
         Written to the JSON sidecar on close (see :class:`~specsource.formats.RayWriter`).
+    protect
+        Files the output must not be (see :class:`~specsource.formats.RayWriter`).
 
     Raises
     ------

@@ -9,7 +9,7 @@ It is written streaming: the header is written first with room for the largest s
 of 64 bytes), then the records as they come, and the shape is patched at close.
 
 Provenance (scene, target, image size, mode, options, seed, version) goes in the JSON
-sidecar ``<path without suffix>.json`` (:func:`write_sidecar`, :func:`read_sidecar`).
+sidecar ``<name>.json`` (``rays.npy.json``) (:func:`write_sidecar`, :func:`read_sidecar`).
 """
 
 from __future__ import annotations
@@ -75,6 +75,8 @@ class NpyWriter(RayWriter):
         sidecar can hold it).
     metadata
         Written to the JSON sidecar on close (see :class:`~specsource.formats.RayWriter`).
+    protect
+        Files the output must not be (see :class:`~specsource.formats.RayWriter`).
     """
 
     format_name = "npy"

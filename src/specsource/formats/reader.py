@@ -54,7 +54,12 @@ class RayFileInfo:
     has_wavelengths
         Whether the rays carry their own wavelength.
     metadata
-        The JSON sidecar's content, or None when there is none.
+        The JSON sidecar's content, or None when there is none or it does not match
+        the file (see :func:`~specsource.formats.check_sidecar`).
+    sidecar
+        The sidecar file found beside the ray file, used or not; None when none.
+    sidecar_note
+        One line on the sidecar: why it was ignored, or that it is used unverified.
     """
 
     path: Path
@@ -64,6 +69,8 @@ class RayFileInfo:
     units: str
     has_wavelengths: bool = True
     metadata: dict[str, Any] | None = None
+    sidecar: Path | None = None
+    sidecar_note: str | None = None
 
 
 class RayReader(abc.ABC):

@@ -12,7 +12,7 @@ optional (TracePro, LightTools).
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any, BinaryIO, ClassVar, Final, Literal
 
@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from specsource.formats.writer import RayWriter, Units
+from specsource.formats.writer import Metadata, RayWriter, Units
 from specsource.rays import RayBatch
 
 __all__ = [
@@ -47,7 +47,7 @@ class WavelengthColumnWriter(RayWriter):
     wavelength_column
         Whether each record ends with the ray's wavelength, in :attr:`wavelength_unit`
         (default True).
-    description, units, metadata
+    description, units, metadata, protect
         As for :class:`~specsource.formats.RayWriter`.
     """
 
@@ -61,10 +61,13 @@ class WavelengthColumnWriter(RayWriter):
         wavelength_column: bool = True,
         description: str = "",
         units: Units = "radiometric",
-        metadata: Mapping[str, Any] | None = None,
+        metadata: Metadata | None = None,
+        protect: Iterable[str | os.PathLike[str] | None] = (),
     ) -> None:
         self.wavelength_column = bool(wavelength_column)
-        super().__init__(path, description=description, units=units, metadata=metadata)
+        super().__init__(
+            path, description=description, units=units, metadata=metadata, protect=protect
+        )
 
     @property
     def wavelength_field(self) -> Literal["nm", "um"] | None:

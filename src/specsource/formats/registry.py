@@ -28,7 +28,7 @@ import numpy as np
 from specsource.errors import OptionError, RayFileError
 from specsource.formats._files import os_reason
 from specsource.formats.reader import SNIFF_BYTES, RayFileInfo, RayReader
-from specsource.formats.sidecar import read_sidecar
+from specsource.formats.sidecar import check_sidecar
 from specsource.formats.writer import UNITS, RayWriter
 from specsource.rays import RAY_DTYPE, RayBatch
 
@@ -254,8 +254,14 @@ def bytes_per_ray(format_name: str) -> int:
     return FORMATS[_known_name(format_name)].bytes_per_ray
 
 
-def _resolve(path: str | os.PathLike[str], format: str | None) -> tuple[Path, FormatSpec]:
-    """The file and the format to read it as: content first, then ``format``, then suffix."""
+def _resolve(
+    path: str | os.PathLike[str], format: str | None, *, strict: bool = False
+) -> tuple[Path, FormatSpec]:
+    """The file and the format to read it as: content first, then ``format``, then suffix.
+
+    With ``strict``, a file whose content is recognised as another format than
+    ``format`` is refused (OptionError naming ``--format``).
+    """
     p = Path(os.fspath(path))
     explicit = infer_format(p, format) if format is not None else None
     try:
@@ -275,6 +281,12 @@ def _resolve(path: str | os.PathLike[str], format: str | None) -> tuple[Path, Fo
         )
     for spec in FORMATS.values():
         if spec.reader.sniff(head, size):
+            if strict and explicit is not None and spec.name != explicit:
+                raise OptionError(
+                    "--format",
+                    f"{p} holds {spec.name} rays by its content, not {explicit}; expected a "
+                    f"{explicit} file (or leave --format out to read it as {spec.name})",
+                )
             return p, spec
     name = explicit or _suffix_table().get(p.suffix.lower())
     if name is not None:
@@ -287,7 +299,9 @@ def _resolve(path: str | os.PathLike[str], format: str | None) -> tuple[Path, Fo
     )
 
 
-def probe_rays(path: str | os.PathLike[str], format: str | None = None) -> RayFileInfo:
+def probe_rays(
+    path: str | os.PathLike[str], format: str | None = None, *, strict: bool = False
+) -> RayFileInfo:
     """Read a ray file's header (and its JSON sidecar), not its rays.
 
     Parameters
@@ -296,22 +310,31 @@ def probe_rays(path: str | os.PathLike[str], format: str | None = None) -> RayFi
         The ray file.
     format
         Format to assume when the content is not recognised (it is otherwise sniffed).
+    strict
+        Read the file as ``format`` only: refuse a file whose content is another
+        format's (``inspect --format``).
 
     Returns
     -------
     RayFileInfo
         Format, ray count, header fields, units and sidecar metadata.  Formats whose
         header does not state the flux units (TracePro text, ``.npy``) take them from
-        the sidecar's ``"units"`` key when there is one.
+        the sidecar's ``"units"`` key when there is one.  A sidecar that does not match
+        the file (name, size, SHA-256; :func:`~specsource.formats.check_sidecar`) is not
+        used: ``metadata`` is None and ``sidecar_note`` says why (no warning is issued).
 
     Raises
     ------
+    OptionError
+        (``--format``) With ``strict``, if the content is another format's.
     RayFileError
         If the file is missing, empty, unrecognised, inconsistent or truncated.
     """
-    p, spec = _resolve(path, format)
+    p, spec = _resolve(path, format, strict=strict)
     info = spec.reader.probe(p)
-    metadata = read_sidecar(p)
+    found = check_sidecar(p)
+    info = dataclasses.replace(info, sidecar=found.path, sidecar_note=found.note)
+    metadata = found.payload
     if metadata is not None:
         units = metadata.get("units")
         if info.units == "unknown" and units in UNITS:

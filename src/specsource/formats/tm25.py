@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import os
 import struct
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from datetime import datetime
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -83,7 +83,7 @@ from specsource.formats._tm25_layout import (
 from specsource.formats.reader import RecordReader
 from specsource.formats.records import rays_from_table, write_float32_records
 from specsource.formats.registry import FormatSpec, register_format
-from specsource.formats.writer import RayWriter, Units
+from specsource.formats.writer import Metadata, RayWriter, Units
 from specsource.rays import RayBatch
 
 __all__ = [
@@ -144,6 +144,8 @@ class TM25Writer(RayWriter):
         variant only).
     metadata
         Written to the JSON sidecar on close (see :class:`~specsource.formats.RayWriter`).
+    protect
+        Files the output must not be (see :class:`~specsource.formats.RayWriter`).
 
     Raises
     ------
@@ -175,7 +177,8 @@ class TM25Writer(RayWriter):
         creation_method: int = 0,
         description: str = "",
         units: Units = "radiometric",
-        metadata: Mapping[str, Any] | None = None,
+        metadata: Metadata | None = None,
+        protect: Iterable[str | os.PathLike[str] | None] = (),
     ) -> None:
         hint = distinct_wavelengths(wavelengths_nm)
         self.wavelengths_hint_nm = hint
@@ -221,7 +224,9 @@ class TM25Writer(RayWriter):
             text_field(self.text_fields[name]) for name in TEXT_FIELDS
         )
         self._date = date_field("creation_date", creation_date)
-        super().__init__(path, description=description, units=units, metadata=metadata)
+        super().__init__(
+            path, description=description, units=units, metadata=metadata, protect=protect
+        )
 
     @property
     def creation_date(self) -> str:

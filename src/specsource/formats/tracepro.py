@@ -84,6 +84,8 @@ class TraceProWriter(WavelengthColumnWriter):
         which — TracePro's source-units setting decides.
     metadata
         Written to the JSON sidecar on close (see :class:`~specsource.formats.RayWriter`).
+    protect
+        Files the output must not be (see :class:`~specsource.formats.RayWriter`).
     """
 
     format_name = "tracepro"

@@ -3,11 +3,15 @@
 :class:`RayWriter` is the abstract base of the format writers (a context manager).
 Every writer
 
+* refuses an output that is not a regular file or absent (a directory, a symbolic
+  link, a FIFO, a device, a socket), or that is one of ``protect`` (the input), and the
+  same of its sidecar (:func:`~specsource.formats._files.check_output`), when it is
+  opened and again just before the rename;
 * writes to a temporary file beside the target (``.<name>.<pid>.<n>.tmp``) and renames
-  it onto the final name only when :meth:`RayWriter.close` succeeds; an exception inside
-  ``with``, or :meth:`RayWriter.abort`, removes the temporary file and leaves any
-  existing file of the final name untouched, so nothing half-written ever exists under
-  the final name;
+  it onto the final name only when :meth:`RayWriter.close` succeeds, after its sidecar
+  (:func:`~specsource.formats.sidecar.commit`); an exception inside ``with``, or
+  :meth:`RayWriter.abort`, removes the temporary file and leaves any existing file of
+  the final name untouched, so nothing half-written ever exists under the final name;
 * streams: each :meth:`RayWriter.write` batch goes to the file as it comes, so memory
   does not grow with the ray count;
 * rejects negative or non-finite flux, position, direction or wavelength with a
@@ -23,8 +27,9 @@ gives byte-identical files (shuffling, for unbiased prefixes, is the sampler's j
 from __future__ import annotations
 
 import abc
+import dataclasses
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -34,13 +39,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from specsource.errors import OptionError, RayFileError
-from specsource.formats._files import create_temp, os_reason, unlink_quietly, write_temp_text
-from specsource.formats.sidecar import dump_sidecar, sidecar_path
+from specsource.formats._files import check_output, create_temp, os_reason, unlink_quietly
+from specsource.formats.sidecar import commit, dump_sidecar, sidecar_path
 from specsource.rays import RayBatch
 
 __all__ = [
     "MAX_LISTED_WAVELENGTHS",
     "UNITS",
+    "Metadata",
     "RayWriter",
     "Units",
     "WriteSummary",
@@ -85,7 +91,10 @@ class WriteSummary:
     n_dropped
         Zero-flux rays that were passed to :meth:`RayWriter.write` and dropped.
     metadata
-        The writer's ``metadata`` (also written to the JSON sidecar), or None.
+        The sidecar's record: the writer's ``metadata`` and the fields binding it to
+        the file (``file``, ``file_bytes``, ``file_sha256``); None without metadata.
+    sidecar
+        The JSON sidecar written beside the file, or None.
     """
 
     path: Path
@@ -98,6 +107,12 @@ class WriteSummary:
     units: str
     n_dropped: int = 0
     metadata: dict[str, Any] | None = None
+    sidecar: Path | None = None
+
+
+#: A writer's provenance: a mapping, or a function of the finished file's summary
+#: returning one (called at close, before anything is renamed).
+Metadata = Mapping[str, Any] | Callable[[WriteSummary], Mapping[str, Any]]
 
 
 class RayWriter(abc.ABC):
@@ -106,23 +121,32 @@ class RayWriter(abc.ABC):
     Parameters
     ----------
     path
-        The final file.  Its directory must exist and be writable.
+        The final file.  Its directory must exist and be writable; it must be a
+        regular file or absent (see :func:`~specsource.formats._files.check_output`).
     description
         Free text for the file's header (formats with a fixed-size field truncate it).
     units
         ``"radiometric"`` (ray fluxes in W) or ``"photometric"`` (lm).
     metadata
-        Optional JSON-serialisable provenance (scene, target, options, seed, versions...).
-        When given it is written, on a successful close only, to the JSON sidecar
-        ``<path without suffix>.json`` (see :func:`~specsource.formats.write_sidecar`).
+        Optional JSON-serialisable provenance (scene, target, options, seed, versions...),
+        or a function of the :class:`WriteSummary` returning it (for a record that
+        holds the totals).  When given it is written, on a successful close only, to
+        the JSON sidecar ``<name>.json`` with the file's name, size and SHA-256, and
+        renamed into place just before the ray file (see
+        :func:`~specsource.formats.sidecar.commit`).
+    protect
+        Files that must not be replaced, e.g. the input image: an output (or sidecar)
+        that is one of them is refused.
 
     Raises
     ------
     OptionError
-        If ``units`` is not one of :data:`UNITS`, or the format cannot carry them.
+        If ``units`` is not one of :data:`UNITS`, or the format cannot carry them;
+        (``--output``) if ``path`` or its sidecar exists and is not a regular file, or
+        is one of ``protect``.
     RayFileError
-        If the directory does not exist or is not writable, ``path`` is a directory,
-        or ``metadata`` is not JSON-serialisable.
+        If the directory does not exist or is not writable, or ``metadata`` is not
+        JSON-serialisable.
 
     Notes
     -----
@@ -152,9 +176,11 @@ class RayWriter(abc.ABC):
         *,
         description: str = "",
         units: Units = "radiometric",
-        metadata: Mapping[str, Any] | None = None,
+        metadata: Metadata | None = None,
+        protect: Iterable[str | os.PathLike[str] | None] = (),
     ) -> None:
         self.path = Path(os.fspath(path))
+        self._protect = tuple(protect)
         if units not in UNITS:
             raise OptionError(
                 "--units",
@@ -162,9 +188,15 @@ class RayWriter(abc.ABC):
             )
         self.units: str = units
         self.description = str(description)
-        self.metadata = dict(metadata) if metadata is not None else None
-        self._sidecar_text = (
-            dump_sidecar(self.path, self.metadata) if self.metadata is not None else None
+        self.metadata: Metadata | None = (
+            metadata if metadata is None or callable(metadata) else dict(metadata)
+        )
+        if isinstance(self.metadata, Mapping):
+            dump_sidecar(self.path, self.metadata)  # not JSON: refused before any work
+        check_output(
+            self.path,
+            sidecar=None if metadata is None else sidecar_path(self.path),
+            protect=self._protect,
         )
 
         self._summary: WriteSummary | None = None
@@ -288,7 +320,7 @@ class RayWriter(abc.ABC):
         return len(rays)
 
     def close(self) -> WriteSummary:
-        """Patch the header, flush, and rename the temporary file onto :attr:`path`.
+        """Patch the header, flush, write the sidecar, and rename both into place.
 
         Returns
         -------
@@ -298,14 +330,17 @@ class RayWriter(abc.ABC):
         Raises
         ------
         RayFileError
-            If the writer was aborted, or finishing the file fails (the temporary file
-            is removed then, and an existing file at :attr:`path` is left untouched).
+            If the writer was aborted, or finishing the file or its sidecar fails (the
+            temporary files are removed then, and an existing file at :attr:`path` and
+            its sidecar are left untouched).
+        OptionError
+            (``--output``) If the output or its sidecar has become a directory, a link
+            or another special file while the rays were written.
         """
         if self._state == "closed":
             return self.summary
         self._require_open("close()")
         assert self._fh is not None
-        sidecar_tmp: Path | None = None
         try:
             header = self._header_bytes()
             if len(header) != self._header_len:
@@ -320,23 +355,17 @@ class RayWriter(abc.ABC):
             self._fh.flush()
             os.fsync(self._fh.fileno())
             self._fh.close()
-            if self._sidecar_text is not None:
-                sidecar_tmp = write_temp_text(sidecar_path(self.path), self._sidecar_text)
-            os.replace(self._tmp_path, self.path)
-            if sidecar_tmp is not None:
-                os.replace(sidecar_tmp, sidecar_path(self.path))
+            summary = self._make_summary()
+            metadata = self.metadata(summary) if callable(self.metadata) else self.metadata
+            sidecar, record = commit(self._tmp_path, self.path, metadata, protect=self._protect)
         except OSError as exc:
-            if sidecar_tmp is not None:
-                unlink_quietly(sidecar_tmp)
             self.abort()
             raise RayFileError(self.path, f"cannot finish the file: {os_reason(exc)}") from exc
         except BaseException:
-            if sidecar_tmp is not None:
-                unlink_quietly(sidecar_tmp)
             self.abort()
             raise
         self._state = "closed"
-        self._summary = self._make_summary()
+        self._summary = dataclasses.replace(summary, metadata=record, sidecar=sidecar)
         self._after_close()
         return self._summary
 
@@ -474,7 +503,6 @@ class RayWriter(abc.ABC):
             bbox_mm=bbox,
             units=self.units,
             n_dropped=self.n_dropped,
-            metadata=self.metadata,
         )
 
     @property

@@ -34,7 +34,7 @@ from __future__ import annotations
 import os
 import struct
 import warnings
-from collections.abc import Mapping
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, BinaryIO, Final
 
@@ -45,7 +45,7 @@ from specsource.errors import OptionError, RayFileError, SpecsourceWarning
 from specsource.formats.reader import RecordReader
 from specsource.formats.records import ascii_line, rays_from_table, write_float32_records
 from specsource.formats.registry import FormatSpec, register_format
-from specsource.formats.writer import RayWriter, Units
+from specsource.formats.writer import Metadata, RayWriter, Units
 from specsource.rays import RayBatch
 
 __all__ = [
@@ -97,6 +97,8 @@ class ZemaxWriter(RayWriter):
         ``"radiometric"`` (W) or ``"photometric"`` (lm, format 0 only).
     metadata
         Written to the JSON sidecar on close (see :class:`~specsource.formats.RayWriter`).
+    protect
+        Files the output must not be (see :class:`~specsource.formats.RayWriter`).
 
     Raises
     ------
@@ -123,7 +125,8 @@ class ZemaxWriter(RayWriter):
         ray_format: int | None = None,
         description: str = "",
         units: Units = "radiometric",
-        metadata: Mapping[str, Any] | None = None,
+        metadata: Metadata | None = None,
+        protect: Iterable[str | os.PathLike[str] | None] = (),
     ) -> None:
         if ray_format is None:
             ray_format = FLUX_ONLY if Path(os.fspath(path)).suffix.lower() == ".dat" else SPECTRAL
@@ -141,7 +144,9 @@ class ZemaxWriter(RayWriter):
             )
         self.ray_format = int(ray_format)
         self._flux_wl_sum = 0.0
-        super().__init__(path, description=description, units=units, metadata=metadata)
+        super().__init__(
+            path, description=description, units=units, metadata=metadata, protect=protect
+        )
 
     @property
     def header_wavelength_um(self) -> float:

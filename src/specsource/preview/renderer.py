@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import tempfile
 import time
+import warnings
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from os import PathLike, fspath
@@ -548,11 +549,14 @@ def _batches(
     rays: str | PathLike[str] | RayBatch | Iterable[RayBatch], chunk_rays: int
 ) -> tuple[Iterator[RayBatch], dict[str, Any] | None, int | None]:
     if isinstance(rays, str | PathLike):
-        from specsource.formats import iter_rays, probe_rays, read_sidecar
+        from specsource.formats import SidecarWarning, iter_rays, probe_rays
 
         path = Path(fspath(rays))
         chunks = iter(iter_rays(path, chunk_rays))
-        return chunks, read_sidecar(path), probe_rays(path).n_rays
+        info = probe_rays(path)  # its sidecar, checked against the file
+        if info.metadata is None and info.sidecar_note is not None:
+            warnings.warn(info.sidecar_note, SidecarWarning, stacklevel=3)
+        return chunks, info.metadata, info.n_rays
     if isinstance(rays, RayBatch):
         n = len(rays)
         return iter(rays.take(slice(i, i + chunk_rays)) for i in range(0, n, chunk_rays)), None, n
@@ -578,7 +582,9 @@ def render(
     ----------
     rays
         A ray file (any format :func:`specsource.formats.read_rays` reads; its JSON sidecar
-        gives the geometry), a :class:`~specsource.rays.RayBatch`, or an iterable of batches.
+        gives the geometry when it matches the file — one that does not is ignored with a
+        :class:`~specsource.formats.SidecarWarning`), a :class:`~specsource.rays.RayBatch`,
+        or an iterable of batches.
     system
         An :class:`~specsource.preview.base.OpticalSystem`, or a name for
         :func:`specsource.preview.systems.make_system` (``"ideal"``, ``"singlet"``,

@@ -414,7 +414,7 @@ def _filter_study(
     out_dir: Path,
     exposure_ev: float | None,
 ) -> dict[str, Any]:
-    from specsource.formats import iter_rays, read_sidecar
+    from specsource.formats import check_sidecar, iter_rays
     from specsource.preview.geometry import RenderGeometry
     from specsource.preview.output import write_render_outputs
     from specsource.preview.renderer import render
@@ -425,10 +425,12 @@ def _filter_study(
     ref_name = names[-1]
     images = {}
     for name, path in zip(names, paths, strict=True):
-        side = read_sidecar(path)
+        found = check_sidecar(path)
+        side = found.payload
         if side is None:
+            why = f" ({found.note})" if found.ignored and found.note else ""
             raise OptionError(
-                "--filter", f"{path}: the filter study needs the ray file's JSON sidecar"
+                "--filter", f"{path}: the filter study needs the ray file's JSON sidecar{why}"
             )
         geometry = RenderGeometry.from_sidecar(side, path=path)
         plain = render(path, "ideal", grid="source")

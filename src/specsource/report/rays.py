@@ -22,8 +22,9 @@ def ray_file_info(path: str | Path, *, format: str | None = None) -> dict[str, A
         Ray file (TracePro ``.txt``, Zemax ``.sdf``/``.dat``, ``.tm25ray``, LightTools
         ``.ray``, native ``.npy``).
     format
-        ``"tracepro"``, ``"zemax"``, ``"tm25"``, ``"lighttools"`` or ``"npy"``; default:
-        recognised from the content.
+        ``"tracepro"``, ``"zemax"``, ``"tm25"``, ``"lighttools"`` or ``"npy"``: read the
+        file as this format, and fail (:class:`~specsource.errors.RayFileError`) when
+        its content is another format's; default: recognised from the content.
 
     Returns
     -------
@@ -34,21 +35,25 @@ def ray_file_info(path: str | Path, *, format: str | None = None) -> dict[str, A
         ``"550"``, or ``histogram_edges_nm`` and ``counts`` of a 20-bin histogram when there
         are more than :data:`MAX_LISTED_WAVELENGTHS`); ``bbox_mm`` (``min`` and ``max`` of
         x, y, z, None for an empty file); ``direction_norm_max_error``; ``sidecar`` (the
-        JSON provenance record beside the file, or None).
+        JSON provenance record beside the file, or None when there is none or it does
+        not match the file's name, size and SHA-256); ``sidecar_path`` (the sidecar
+        file found, used or not, or None); ``sidecar_note`` (one line: why it was
+        ignored, or that it is used unverified; None otherwise).
 
     Raises
     ------
     SpecsourceError
-        For a missing, unrecognised or corrupt file.
+        For a missing, unrecognised or corrupt file, or (with ``format``) a file that
+        is not in that format.
 
     Examples
     --------
     >>> info = ray_file_info("scene.sdf")  # doctest: +SKIP
     >>> info["n_rays"], info["total_flux"], info["wavelengths_nm"]  # doctest: +SKIP
     """
-    from specsource.formats import iter_rays, probe_rays, read_sidecar
+    from specsource.formats import iter_rays, probe_rays
 
-    probe = probe_rays(path, format=format)
+    probe = probe_rays(path, format=format, strict=format is not None)
     total = 0.0
     n = 0
     lo = np.full(3, np.inf)
@@ -93,5 +98,7 @@ def ray_file_info(path: str | Path, *, format: str | None = None) -> dict[str, A
         "wavelengths_nm": wavelengths,
         "bbox_mm": {"min": lo.tolist() if n else None, "max": hi.tolist() if n else None},
         "direction_norm_max_error": norm_err,
-        "sidecar": read_sidecar(path),
+        "sidecar": probe.metadata,
+        "sidecar_path": None if probe.sidecar is None else str(probe.sidecar),
+        "sidecar_note": probe.sidecar_note,
     }
