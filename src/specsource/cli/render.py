@@ -35,17 +35,20 @@ def sidecar_notes() -> Iterator[None]:
     """
     from specsource.formats import SidecarWarning
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", SidecarWarning)
-        try:
-            yield
-        finally:
-            held = list(caught)
-    for w in held:
-        if issubclass(w.category, SidecarWarning):
-            print(f"note: {w.message}", file=sys.stderr)
-        else:
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    held: list[warnings.WarningMessage] = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", SidecarWarning)
+            try:
+                yield
+            finally:
+                held = list(caught)
+    finally:  # the notes come out before an error they explain
+        for w in held:
+            if issubclass(w.category, SidecarWarning):
+                print(f"note: {w.message}", file=sys.stderr)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 def default_png_path(rayfile: Path, system: str) -> Path:
