@@ -254,7 +254,7 @@ def test_failed_write_leaves_nothing(cli, png, tmp_path, monkeypatch, kind):
 
 
 def test_inspect_prints_the_sidecar_upsampling_report(cli, tmp_path):
-    from specsource.formats import open_writer
+    from specsource.formats import open_writer, write_sidecar
     from specsource.rays import RayBatch
 
     path = tmp_path / "rays.sdf"
@@ -268,7 +268,7 @@ def test_inspect_prints_the_sidecar_upsampling_report(cli, tmp_path):
         "n_out_of_range": 0, "min_value": None, "max_value": None, "n_near_black": 0,
         "notes": ["ΔE00 against the 1 nm reference"],
     }  # fmt: skip
-    (tmp_path / "rays.json").write_text(json.dumps({"spectral": {"upsample": report}}))
+    write_sidecar(path, {"spectral": {"upsample": report}})
     r = cli("inspect", path)
     assert r.code == 0, r.err
     lines = r.out.splitlines()
