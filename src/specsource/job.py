@@ -548,14 +548,18 @@ class Job:
         Raises
         ------
         OptionError
-            Unknown format or suffix, or a missing output directory.
+            Unknown format or suffix, a missing output directory, or an output (or sidecar)
+            path that is not a regular file or is the input.
         """
-        from specsource.formats import infer_format
+        from specsource.formats import check_output, infer_format, sidecar_path
+        from specsource.imaging.image import Image
 
         output = Path(output)
         fmt = infer_format(output, self.config.format)
         if not output.parent.is_dir():
             raise OptionError("--output", f"{output}: directory {output.parent} does not exist")
+        source = self._source.path if isinstance(self._source, Image) else self._source
+        check_output(output, sidecar=sidecar_path(output), protect=(source,))
         return fmt
 
     def write(
@@ -578,7 +582,7 @@ class Job:
         -------
         ConvertResult
         """
-        from specsource.formats import open_writer, write_sidecar
+        from specsource.formats import open_writer
 
         start = time.perf_counter()
         output = Path(output)
@@ -604,16 +608,10 @@ class Job:
                 "data_reference": str(img.path),
                 "additional_info": options_record,
             }
-        t_write = time.perf_counter()
-        with open_writer(output, fmt, description=description, units=cfg.units, **extra) as writer:
-            for batch in rays:
-                writer.write(batch)
-                step(len(batch))
-        self.timings["write"] = time.perf_counter() - t_write - self.timings.get("generate", 0.0)
-        summary = writer.summary
-        sidecar = write_sidecar(
-            output,
-            {
+
+        def sidecar_record(summary: Any) -> dict[str, Any]:
+            # called by the writer at close; it adds the file's name, size and SHA-256
+            return {
                 "specsource": __version__,
                 "file": output.name,
                 "format": fmt,
@@ -637,8 +635,24 @@ class Job:
                 "total_flux": summary.total_flux,
                 "units": cfg.units,
                 "rays_per_wavelength": _wavelength_record(self.rays_per_wavelength, summary),
-            },
-        )
+            }
+
+        t_write = time.perf_counter()
+        with open_writer(
+            output,
+            fmt,
+            description=description,
+            units=cfg.units,
+            metadata=sidecar_record,
+            protect=(img.path,),
+            **extra,
+        ) as writer:
+            for batch in rays:
+                writer.write(batch)
+                step(len(batch))
+        self.timings["write"] = time.perf_counter() - t_write - self.timings.get("generate", 0.0)
+        summary = writer.summary
+        sidecar = summary.sidecar
         return ConvertResult(
             path=output,
             sidecar=sidecar,
