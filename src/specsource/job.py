@@ -14,8 +14,10 @@ no ``.model``: they read the 8-bit code values.
 
 from __future__ import annotations
 
+import shutil
 import time
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from functools import cached_property
@@ -35,7 +37,13 @@ if TYPE_CHECKING:
     from specsource.rays import RayBatch
     from specsource.spectra.image_model import ImageModel
 
-__all__ = ["ConvertPlan", "ConvertResult", "Job", "Region", "plan"]
+__all__ = ["PLANNING_STAGES", "ConvertPlan", "ConvertResult", "Job", "Region", "StageHook", "plan"]
+
+#: A stage-progress callback: ``(stage, done, total)``.
+StageHook = Callable[[str, int, int], None]
+
+#: The planning stages, in the order they run (rgb3 has no ``linearise`` nor ``upsample``).
+PLANNING_STAGES = ("decode", "linearise", "region", "upsample", "allocate")
 
 
 @dataclass(frozen=True)
@@ -54,6 +62,17 @@ class ConvertPlan:
         Approximate output file size.
     notes
         What the planning decided or had to assume (one line each).
+    planning_seconds
+        Time the planning stages took (measured: :attr:`Job.timings`).
+    remaining_seconds
+        Time generation and writing will take (:mod:`specsource.costs`); None: unknown.
+    disk_bytes
+        Most bytes the conversion holds on the output's file system at once: the file, or
+        the shuffle's temporary buckets (40 bytes a ray) while they are larger.
+    free_bytes
+        Free space of the output's file system, when an output was given.
+    directory
+        The output's directory (absolute), when an output was given.
     """
 
     n_rays: int
@@ -61,11 +80,48 @@ class ConvertPlan:
     format: str
     estimated_bytes: int
     notes: list[str] = field(default_factory=list)
+    planning_seconds: float = 0.0
+    remaining_seconds: float | None = None
+    disk_bytes: int = 0
+    free_bytes: int | None = None
+    directory: Path | None = None
 
     def estimated_seconds(self) -> float:
-        """A rough wall time (from docs/performance.md: ~2 M rays/s, text ~1 M rays/s)."""
-        rate = 1.0e6 if self.format == "tracepro" else 2.0e6
-        return 0.5 + self.n_rays / rate
+        """The conversion's wall time: planning (measured) plus generation and writing (modelled)."""
+        if self.remaining_seconds is None:  # no model: docs/performance.md's ~2 M rays/s
+            rate = 1.0e6 if self.format == "tracepro" else 2.0e6
+            return self.planning_seconds + 0.5 + self.n_rays / rate
+        return self.planning_seconds + self.remaining_seconds
+
+    def check_space(self, output: str | Path) -> None:
+        """Refuse an output that will not fit on its file system.
+
+        Raises
+        ------
+        OptionError
+            (``--output``) when :attr:`disk_bytes` exceed :attr:`free_bytes`.
+        """
+        need = max(self.disk_bytes, self.estimated_bytes)
+        if self.free_bytes is not None and need > self.free_bytes:
+            raise OptionError(
+                "--output",
+                f"{output} needs about {format_bytes(need)} but {self.directory} has "
+                f"{format_bytes(self.free_bytes)} free",
+            )
+
+
+def format_bytes(n: float) -> str:
+    """A size for people: ``3.2 GB``, ``89.4 MB``, ``12 kB`` (decimal units)."""
+    if n >= 1e9:
+        return f"{n / 1e9:.1f} GB"
+    if n >= 1e6:
+        return f"{n / 1e6:.1f} MB"
+    return f"{n / 1e3:.0f} kB"
+
+
+def free_space(directory: str | Path) -> int:
+    """Free bytes of the file system holding ``directory`` (:func:`shutil.disk_usage`)."""
+    return int(shutil.disk_usage(directory).free)
 
 
 @dataclass(frozen=True)
@@ -139,6 +195,7 @@ def plan(
     *,
     frame: int = 0,
     time_s: float | None = None,
+    on_stage: StageHook | None = None,
     **options: Any,
 ) -> Job:
     """Plan the conversion of an image: decode, linearise, upsample and allocate its rays.
@@ -154,6 +211,8 @@ def plan(
         Frame of a video or multi-frame image (0-based).
     time_s
         Or the frame shown at this time of a video, seconds.
+    on_stage
+        Called as each stage starts and ends, see :class:`Job`.
 
     Returns
     -------
@@ -171,7 +230,7 @@ def plan(
     >>> job = plan("data/examples/colorchecker.png", rays=20000, seed=1)  # doctest: +SKIP
     >>> job.n_rays, job.write("scene.sdf").total_flux  # doctest: +SKIP
     """
-    job = Job(image, config, frame=frame, time_s=time_s, **options)
+    job = Job(image, config, frame=frame, time_s=time_s, on_stage=on_stage, **options)
     job.allocation  # noqa: B018 - run the planning stages now
     return job
 
@@ -183,6 +242,13 @@ class Job:
     ----------
     image, config, frame, time_s, **options
         As :func:`plan` (which also runs the planning stages at once).
+    on_stage
+        Stage progress: called with ``(stage, 0, 1)`` when a planning stage starts and
+        ``(stage, 1, 1)`` when it ends, for ``decode`` (unless a decoded image was given),
+        ``linearise`` (spectral), ``region``, ``upsample`` (spectral) and ``allocate``, in
+        that order; then, from :meth:`write`, ``("write", done, total)`` as rays are
+        generated and written (``total`` twice the ray count, as ``write``'s ``progress``).
+        It only observes: the stages and their results are the same without it.
 
     Attributes
     ----------
@@ -192,7 +258,8 @@ class Job:
         The job seed (drawn when the config has none).
     timings : dict of str to float
         Seconds per stage computed so far: ``decode``, ``linearise``, ``region``,
-        ``upsample``, ``allocate``, and after :meth:`write` ``generate`` and ``write``.
+        ``upsample``, ``allocate``, and after :meth:`write` ``generate`` and ``write``
+        (a stage's time includes its first-use imports: it is what the user waits for).
     """
 
     def __init__(
@@ -202,6 +269,7 @@ class Job:
         *,
         frame: int = 0,
         time_s: float | None = None,
+        on_stage: StageHook | None = None,
         **options: Any,
     ) -> None:
         from specsource.sampling.rng import resolve_seed
@@ -218,6 +286,7 @@ class Job:
         self._time_s = time_s
         self._post_notes: list[str] = []
         self._post_record: dict[str, Any] = {}
+        self._on_stage = on_stage
 
     @property
     def spectral(self) -> bool:
@@ -226,18 +295,29 @@ class Job:
 
     # -- stages -----------------------------------------------------------------------------
 
+    @contextmanager
+    def _stage(self, name: str) -> Iterator[None]:
+        """Time one stage into :attr:`timings` and tell :attr:`_on_stage` it starts and ends."""
+        if self._on_stage is not None:
+            self._on_stage(name, 0, 1)
+        t0 = time.perf_counter()
+        yield
+        self.timings[name] = time.perf_counter() - t0
+        if self._on_stage is not None:
+            self._on_stage(name, 1, 1)
+
     @cached_property
     def image(self) -> Image:
         """The decoded image (stage 1, :mod:`specsource.imaging`)."""
-        from specsource.imaging.decode import read_image
         from specsource.imaging.image import Image
 
         if isinstance(self._source, Image):
             return self._source
-        t0 = time.perf_counter()
-        layer = self.config.image.layer if self.spectral else None
-        img = read_image(self._source, frame=self._frame, time_s=self._time_s, layer=layer)
-        self.timings["decode"] = time.perf_counter() - t0
+        with self._stage("decode"):
+            from specsource.imaging.decode import read_image
+
+            layer = self.config.image.layer if self.spectral else None
+            img = read_image(self._source, frame=self._frame, time_s=self._time_s, layer=layer)
         return img
 
     @property
@@ -250,33 +330,36 @@ class Job:
         """Linear working-space RGB (stage 2, :mod:`specsource.colourspace`); None in rgb3."""
         if not self.spectral:
             return None
-        from specsource.colourspace import linearise
-
         img = self.image
-        t0 = time.perf_counter()
-        c = self.config.colour
-        lin = linearise(
-            img,
-            colourspace=c.colourspace,
-            working_space=c.working_space,
-            nan=c.nan,
-            gamut=c.gamut,
-            white_luminance=c.white_luminance,
-            exposure_ev=c.exposure,
-        )
-        self.timings["linearise"] = time.perf_counter() - t0
+        with self._stage("linearise"):
+            from specsource.colourspace import linearise
+
+            c = self.config.colour
+            lin = linearise(
+                img,
+                colourspace=c.colourspace,
+                working_space=c.working_space,
+                nan=c.nan,
+                gamut=c.gamut,
+                white_luminance=c.white_luminance,
+                exposure_ev=c.exposure,
+            )
         return lin
 
     @cached_property
     def region(self) -> Region:
         """The pixels that become the source and the scene they cover (crop, downsample)."""
+        img, cfg = self.image, self.config
+        lin = self.linear
+        with self._stage("region"):
+            region = self._crop_downsample(img, lin, cfg)
+        return region
+
+    def _crop_downsample(self, img: Image, lin: LinearImage | None, cfg: ConvertConfig) -> Region:
         import numpy as np
 
         from specsource.imaging.region import crop_region, downsample
 
-        img, cfg = self.image, self.config
-        lin = self.linear
-        t0 = time.perf_counter()
         scene = cfg.scene.resolve(img.width, img.height)
         crop = cfg.image.crop
         if lin is None:
@@ -294,7 +377,6 @@ class Job:
                 rgb, mask, scene = downsample(rgb, mask, scene, cfg.image.downsample)
             region = Region(scene=scene, pixels=rgb, mask=mask)
         cfg.target.check_one_side_of(region.scene)
-        self.timings["region"] = time.perf_counter() - t0
         return region
 
     @property
@@ -307,19 +389,18 @@ class Job:
         """The pixels' spectra (stage 3, :mod:`specsource.spectra`); None in rgb3."""
         if not self.spectral:
             return None
-        from specsource.spectra.image_model import upsample_image
-
         lin, region = self.linear, self.region
         assert lin is not None and region.mask is not None
-        t0 = time.perf_counter()
-        model = upsample_image(
-            region.pixels,
-            region.mask,
-            working_space=lin.working_space,
-            white_luminance_cd_m2=lin.white_luminance_cd_m2,
-            options=self.config.upsampling,
-        )
-        self.timings["upsample"] = time.perf_counter() - t0
+        with self._stage("upsample"):
+            from specsource.spectra.image_model import upsample_image
+
+            model = upsample_image(
+                region.pixels,
+                region.mask,
+                working_space=lin.working_space,
+                white_luminance_cd_m2=lin.white_luminance_cd_m2,
+                options=self.config.upsampling,
+            )
         return model
 
     @cached_property
@@ -328,25 +409,24 @@ class Job:
         :mod:`specsource.sampling`)."""
         region, model = self.region, self.model
         cfg = self.config
-        t0 = time.perf_counter()
-        if model is None:
-            from specsource.sampling.rgb3 import plan_rgb3
+        with self._stage("allocate"):
+            if model is None:
+                from specsource.sampling.rgb3 import plan_rgb3
 
-            allocation: Any = plan_rgb3(region.pixels, region.alpha, cfg.rgb3)
-            self._info = None
-        else:
-            from specsource.sampling.spectral_plan import plan_spectral
+                allocation: Any = plan_rgb3(region.pixels, region.alpha, cfg.rgb3)
+                self._info = None
+            else:
+                from specsource.sampling.spectral_plan import plan_spectral
 
-            allocation, self._info = plan_spectral(
-                model,
-                scene=region.scene,
-                target=cfg.target,
-                budget=cfg.budget,
-                wavelengths=cfg.wavelengths,
-                sampling=cfg.sampling,
-                photometric=cfg.units == "photometric",
-            )
-        self.timings["allocate"] = time.perf_counter() - t0
+                allocation, self._info = plan_spectral(
+                    model,
+                    scene=region.scene,
+                    target=cfg.target,
+                    budget=cfg.budget,
+                    wavelengths=cfg.wavelengths,
+                    sampling=cfg.sampling,
+                    photometric=cfg.units == "photometric",
+                )
         return allocation
 
     # -- what the plan says -----------------------------------------------------------------
@@ -430,17 +510,52 @@ class Job:
         }
         return {"spectral": spectral, "colour": colour}
 
-    def estimate(self, format: str | None = None) -> ConvertPlan:
-        """The ray count, size and time a file of ``format`` (default: the config's) will take."""
+    @property
+    def kind(self) -> str:
+        """``rgb3``, ``continuous`` or ``bands``: what the generator's cost per ray depends on."""
+        if not self.spectral:
+            return "rgb3"
+        return "continuous" if self.allocation.bands is None else "bands"
+
+    def estimate(self, format: str | None = None, output: str | Path | None = None) -> ConvertPlan:
+        """The ray count, size and time a file of ``format`` (default: the config's) will take.
+
+        Parameters
+        ----------
+        format
+            Output format name (default: the config's, else ``npy``).
+        output
+            The ray file to be written: the plan then holds the free space of its directory.
+
+        Returns
+        -------
+        ConvertPlan
+            Its time is the planning stages' measured time plus generation and writing
+            modelled by :func:`specsource.costs.remaining_seconds`.
+        """
+        from specsource.costs import remaining_seconds
         from specsource.formats import bytes_per_ray
 
         fmt = format or self.config.format or "npy"
+        n = self.n_rays
+        nbytes = n * bytes_per_ray(fmt)
+        pixels = self.region.pixels
+        n_pixels = int(pixels.shape[0] * pixels.shape[1])
+        directory = free = None
+        if output is not None:
+            directory = Path(output).parent.resolve()
+            free = free_space(directory)
         return ConvertPlan(
-            n_rays=self.n_rays,
+            n_rays=n,
             rays_per_wavelength=self.rays_per_wavelength,
             format=fmt,
-            estimated_bytes=self.n_rays * bytes_per_ray(fmt),
+            estimated_bytes=nbytes,
             notes=self.notes,
+            planning_seconds=sum(self.timings.get(k, 0.0) for k in PLANNING_STAGES),
+            remaining_seconds=remaining_seconds(self.kind, fmt, n, n_pixels),
+            disk_bytes=max(nbytes, _spill_bytes(n)),
+            free_bytes=free,
+            directory=directory,
         )
 
     # -- rays -------------------------------------------------------------------------------
@@ -603,6 +718,8 @@ class Job:
             done += n
             if progress is not None:
                 progress(done, total_work)
+            if self._on_stage is not None:
+                self._on_stage("write", done, total_work)
 
         rays = self._file_order(temp_dir=output.parent, progress=step)
         scene = self.region.scene
@@ -677,6 +794,14 @@ class Job:
             notes=self.notes,
             written=False,
         )
+
+
+def _spill_bytes(n_rays: int) -> int:
+    """Bytes of the shuffle's temporary bucket files for ``n_rays`` (0: it shuffles in memory)."""
+    from specsource.rays import RAY_DTYPE
+    from specsource.sampling.order import BUCKET_RAYS
+
+    return 0 if n_rays <= BUCKET_RAYS else n_rays * RAY_DTYPE.itemsize
 
 
 def _wavelength_record(per_wavelength: dict[float, int], summary: Any) -> dict[str, Any]:

@@ -8,7 +8,17 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["print_json", "progress_bar"]
+__all__ = ["STAGE_LABELS", "StageProgress", "print_json", "progress_bar", "stage_progress"]
+
+#: What the terminal says while a stage of :class:`specsource.job.Job` runs.
+STAGE_LABELS = {
+    "decode": "decoding the image",
+    "linearise": "linearising",
+    "region": "cropping",
+    "upsample": "upsampling spectra",
+    "allocate": "allocating rays",
+    "write": "generating and writing rays",
+}
 
 
 def print_json(payload: Any) -> None:
@@ -26,10 +36,15 @@ def _jsonable(value: Any) -> Any:
     return str(value)
 
 
+def interactive() -> bool:
+    """True when standard error is a terminal (progress is shown only there)."""
+    return sys.stderr.isatty()
+
+
 @contextmanager
 def progress_bar(description: str, enabled: bool) -> Iterator[Callable[[int, int], None] | None]:
     """A rich progress bar on a terminal (standard error); nothing when piped."""
-    if not (enabled and sys.stderr.isatty()):
+    if not (enabled and interactive()):
         yield None
         return
     from rich.console import Console
@@ -49,3 +64,58 @@ def progress_bar(description: str, enabled: bool) -> Iterator[Callable[[int, int
             bar.update(task, completed=done, total=total)
 
         yield update
+
+
+class StageProgress:
+    """One line per stage of a job on a rich display: planning stages, then generate+write.
+
+    A planning stage shows a spinner and its elapsed time, then a tick; the generate+write
+    line a bar over its known total (twice the ray count), from the start.
+
+    Parameters
+    ----------
+    bar
+        A :class:`rich.progress.Progress`.
+    """
+
+    def __init__(self, bar: Any) -> None:
+        self._bar = bar
+        self._tasks: dict[str, Any] = {}
+
+    def start(self, stage: str, total: int) -> None:
+        """Show ``stage`` with ``total`` units of work (before its first event)."""
+        if stage not in self._tasks:
+            self._tasks[stage] = self._bar.add_task(
+                STAGE_LABELS.get(stage, stage), total=max(total, 1), count=""
+            )
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        """The :data:`specsource.job.StageHook`: ``(stage, done, total)``."""
+        self.start(stage, total)
+        task = self._tasks[stage]
+        finished = done >= total
+        count = f"{done:,}/{total:,}" if stage == "write" else ""
+        self._bar.update(task, completed=max(done, 0), total=max(total, 1), count=count)
+        if finished:
+            self._bar.stop_task(task)
+
+
+@contextmanager
+def stage_progress(enabled: bool) -> Iterator[StageProgress | None]:
+    """A :class:`StageProgress` on a terminal (standard error); None when piped or quiet."""
+    if not (enabled and interactive()):
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    with Progress(
+        SpinnerColumn(finished_text="✓"),
+        "[progress.description]{task.description}",
+        BarColumn(),
+        TextColumn("{task.fields[count]}"),
+        TimeElapsedColumn(),
+        console=Console(stderr=True, force_terminal=True),
+        transient=True,
+    ) as bar:
+        yield StageProgress(bar)

@@ -104,8 +104,9 @@ def run_convert(
     dry_run: bool = False,
 ) -> ConvertResult:
     """Merge TOML and command-line options, convert, and report (shared with ``demo``)."""
-    from specsource.cli._common import print_json, progress_bar
+    from specsource.cli._common import print_json, stage_progress
     from specsource.config import build_config, load_toml
+    from specsource.job import format_bytes
     from specsource.source import convert
 
     merged: dict[str, object] = {}
@@ -115,27 +116,35 @@ def run_convert(
     cfg = build_config(merged)
 
     n_plan_notes = [0]
+    plans: list[ConvertPlan] = []
 
-    def on_plan(plan: ConvertPlan) -> None:
-        n_plan_notes[0] = len(plan.notes)
-        if quiet or json_output:
-            return
-        for note in plan.notes:
-            print(f"note: {note}", file=sys.stderr)
-        counts = ", ".join(f"{wl:g} nm: {n}" for wl, n in plan.rays_per_wavelength.items())
-        print(
-            f"{'would generate' if dry_run else 'generating'} {plan.n_rays} rays"
-            f"{f' ({counts})' if counts else ''}; about {plan.estimated_bytes / 1e6:.1f} MB, "
-            f"about {plan.estimated_seconds():.0f} s",
-            file=sys.stderr,
-        )
+    with stage_progress(enabled=not (quiet or json_output)) as stages:
 
-    with progress_bar("generating and writing rays", enabled=not quiet) as progress:
+        def on_plan(plan: ConvertPlan) -> None:
+            plans.append(plan)
+            n_plan_notes[0] = len(plan.notes)
+            if quiet or json_output:
+                return
+            for note in plan.notes:
+                print(f"note: {note}", file=sys.stderr)
+            counts = ", ".join(f"{wl:g} nm: {n}" for wl, n in plan.rays_per_wavelength.items())
+            free = ""
+            if dry_run and plan.free_bytes is not None:
+                free = f"; {plan.directory} has {format_bytes(plan.free_bytes)} free"
+            print(
+                f"{'would generate' if dry_run else 'generating'} {plan.n_rays} rays"
+                f"{f' ({counts})' if counts else ''}; about {format_bytes(plan.estimated_bytes)}, "
+                f"about {_seconds(plan.estimated_seconds())}{free}",
+                file=sys.stderr,
+            )
+            if stages is not None and not dry_run:
+                stages.start("write", 2 * plan.n_rays)
+
         result = convert(
-            image, output, cfg, frame=frame, time_s=time_s, dry_run=dry_run, on_plan=on_plan, progress=progress
+            image, output, cfg, frame=frame, time_s=time_s, dry_run=dry_run, on_plan=on_plan, on_stage=stages
         )
     if json_output:
-        print_json(_report(result))
+        print_json(_report(result, plans[0] if plans else None))
     elif not quiet and result.written:
         for note in result.notes[n_plan_notes[0] :]:
             print(f"note: {note}", file=sys.stderr)
@@ -147,7 +156,23 @@ def run_convert(
     return result
 
 
-def _report(r: ConvertResult) -> dict[str, object]:
+def _seconds(s: float) -> str:
+    """``0.4 s``, ``12 s``, ``3.5 min``."""
+    if s < 10:
+        return f"{s:.1f} s"
+    if s < 600:
+        return f"{s:.0f} s"
+    return f"{s / 60:.0f} min"
+
+
+def _report(r: ConvertResult, plan: ConvertPlan | None = None) -> dict[str, object]:
+    estimate: dict[str, object] = {}
+    if plan is not None:
+        estimate = {
+            "estimated_bytes": plan.estimated_bytes,
+            "estimated_seconds": plan.estimated_seconds(),
+            "free_bytes": plan.free_bytes,
+        }
     return {
         "path": str(r.path),
         "sidecar": None if r.sidecar is None else str(r.sidecar),
@@ -160,4 +185,5 @@ def _report(r: ConvertResult) -> dict[str, object]:
         "seed": r.seed,
         "rays_per_wavelength": {f"{k:g}": v for k, v in r.rays_per_wavelength.items()},
         "seconds": r.seconds,
+        **estimate,
     }
