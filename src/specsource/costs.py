@@ -6,10 +6,12 @@
   measured, from :attr:`Job.timings <specsource.job.Job.timings>`;
 * generation and writing, still to come, from this module's model::
 
-      seconds = FIXED_S + pixels · PIXEL_S[kind] + rays · (GENERATE_S[kind] + WRITE_S[format])
+      seconds = FIXED_S[kind] + min(pixels, rays) · PIXEL_S[kind]
+                + rays · (GENERATE_S[kind] + WRITE_S[format])
 
-  where ``kind`` is ``rgb3``, ``continuous`` or ``bands`` and ``pixels`` the pixels of the
-  region converted.
+  where ``kind`` is ``rgb3``, ``continuous`` or ``bands`` and ``pixels`` the lit pixels of
+  the region converted (``min(pixels, rays)``: at most that many get a ray).  Band mode's
+  per-pixel term is the colour correction of each pixel's band weights.
 
 The constants below were measured by ``benchmarks/bench_4k.py`` and
 ``benchmarks/bench_convert.py`` on the reference machine of ``docs/performance.md`` (a
@@ -43,23 +45,24 @@ __all__ = [
     "remaining_seconds",
 ]
 
-#: Seconds per ray to generate (and shuffle into file order), by kind of job.
-GENERATE_S: dict[str, float] = {"rgb3": 0.35e-6, "continuous": 0.9e-6, "bands": 1.6e-6}
+#: Seconds per ray to generate, by kind of job.
+GENERATE_S: dict[str, float] = {"rgb3": 0.25e-6, "continuous": 1.0e-6, "bands": 1.0e-6}
 
-#: Seconds per pixel of the region the generator spends whatever the ray count.
-PIXEL_S: dict[str, float] = {"rgb3": 0.05e-6, "continuous": 0.4e-6, "bands": 0.4e-6}
+#: Seconds per pixel that gets rays, by kind of job.
+PIXEL_S: dict[str, float] = {"rgb3": 0.0, "continuous": 0.0, "bands": 10e-6}
 
-#: Seconds per ray to write, by format.
+#: Seconds per ray to shuffle into file order and write, by format.
 WRITE_S: dict[str, float] = {
-    "zemax": 0.45e-6,
-    "tm25": 0.45e-6,
-    "lighttools": 0.45e-6,
-    "npy": 0.4e-6,
-    "tracepro": 1.3e-6,
+    "zemax": 0.55e-6,
+    "tm25": 0.55e-6,
+    "lighttools": 0.55e-6,
+    "npy": 0.45e-6,
+    "tracepro": 1.4e-6,
 }
 
-#: Seconds any write takes (sidecar, writer start-up, first use of the generator's threads).
-FIXED_S = 0.15
+#: Seconds any write takes, by kind of job (sidecar, writer start-up, the generator's
+#: threads and, in band mode, its tables).
+FIXED_S: dict[str, float] = {"rgb3": 0.1, "continuous": 0.15, "bands": 0.6}
 
 #: Conversions with fewer rays teach :func:`learn` nothing (fixed costs would dominate).
 LEARN_MIN_RAYS = 1_000_000
@@ -119,7 +122,7 @@ def remaining_seconds(kind: str, fmt: str, n_rays: int, n_pixels: int, costs: Co
     n_rays
         Rays to generate.
     n_pixels
-        Pixels of the region converted.
+        Lit pixels of the region converted.
     costs
         Default: :func:`load_costs`.
 
@@ -129,7 +132,12 @@ def remaining_seconds(kind: str, fmt: str, n_rays: int, n_pixels: int, costs: Co
     """
     c = load_costs() if costs is None else costs
     per_ray = c.generate.get(kind, GENERATE_S["bands"]) + c.write.get(fmt, WRITE_S["tracepro"])
-    return FIXED_S + n_pixels * PIXEL_S.get(kind, PIXEL_S["bands"]) + n_rays * per_ray
+    return _fixed(kind, n_rays, n_pixels) + n_rays * per_ray
+
+
+def _fixed(kind: str, n_rays: int, n_pixels: int) -> float:
+    """The part of the time that does not grow with the ray count (beyond ``n_pixels``)."""
+    return FIXED_S.get(kind, FIXED_S["bands"]) + min(n_pixels, n_rays) * PIXEL_S.get(kind, PIXEL_S["bands"])
 
 
 def learn(kind: str, fmt: str, n_rays: int, n_pixels: int, generate_s: float, write_s: float) -> None:
@@ -145,7 +153,7 @@ def learn(kind: str, fmt: str, n_rays: int, n_pixels: int, generate_s: float, wr
     if n_rays < LEARN_MIN_RAYS:
         return
     old = load_costs()
-    gen = max(generate_s - n_pixels * PIXEL_S.get(kind, 0.0), 0.0) / n_rays
+    gen = max(generate_s - _fixed(kind, n_rays, n_pixels), 0.0) / n_rays
     wri = max(write_s, 0.0) / n_rays
     new = Costs(old.generate, old.write)
     if gen > 0:

@@ -517,6 +517,15 @@ class Job:
             return "rgb3"
         return "continuous" if self.allocation.bands is None else "bands"
 
+    @property
+    def lit_pixels(self) -> int:
+        """Pixels of the region that may get rays (spectral: that emit; rgb3: all)."""
+        self.allocation  # noqa: B018
+        if self._info is not None:
+            return int(self._info.lit_pixels)
+        px = self.region.pixels
+        return int(px.shape[0] * px.shape[1])
+
     def estimate(self, format: str | None = None, output: str | Path | None = None) -> ConvertPlan:
         """The ray count, size and time a file of ``format`` (default: the config's) will take.
 
@@ -539,8 +548,6 @@ class Job:
         fmt = format or self.config.format or "npy"
         n = self.n_rays
         nbytes = n * bytes_per_ray(fmt)
-        pixels = self.region.pixels
-        n_pixels = int(pixels.shape[0] * pixels.shape[1])
         directory = free = None
         if output is not None:
             directory = Path(output).parent.resolve()
@@ -552,7 +559,7 @@ class Job:
             estimated_bytes=nbytes,
             notes=self.notes,
             planning_seconds=sum(self.timings.get(k, 0.0) for k in PLANNING_STAGES),
-            remaining_seconds=remaining_seconds(self.kind, fmt, n, n_pixels),
+            remaining_seconds=remaining_seconds(self.kind, fmt, n, self.lit_pixels),
             disk_bytes=max(nbytes, _spill_bytes(n)),
             free_bytes=free,
             directory=directory,

@@ -97,5 +97,4 @@ def _learn(job: Job, plan: ConvertPlan) -> None:
 
     t = job.timings
     if "generate" in t and "write" in t:
-        px = job.region.pixels
-        learn(job.kind, plan.format, plan.n_rays, int(px.shape[0] * px.shape[1]), t["generate"], t["write"])
+        learn(job.kind, plan.format, plan.n_rays, job.lit_pixels, t["generate"], t["write"])
