@@ -197,7 +197,13 @@ def _child(code: str, *args: str, timeout: float | None = None) -> tuple[dict[st
 
 
 def run(
-    image: Path, rays: list[int], work: Path, *, rgb3: bool = True, log: Any = None
+    image: Path,
+    rays: list[int],
+    work: Path,
+    *,
+    rgb3: bool = True,
+    floor_repeat: int = 3,
+    log: Any = None,
 ) -> dict[str, Any]:
     """Measure every case on ``image``; the results as a JSON-able dict.
 
@@ -211,6 +217,8 @@ def run(
         Folder for the ray files (deleted as they are measured).
     rgb3
         Also the rgb3 cases.
+    floor_repeat
+        Runs of the floor (it is cheap; the best is kept, as the machine is shared).
     log
         Called with a line of progress, or None.
     """
@@ -219,8 +227,9 @@ def run(
         if log is not None:
             log(text)
 
-    say("floor: read the EXR + one 3x3 matrix per pixel")
-    floor, floor_wall, _ = _child(_FLOOR, str(image))
+    say(f"floor: read the EXR + one 3x3 matrix per pixel (best of {floor_repeat})")
+    floors = [_child(_FLOOR, str(image)) for _ in range(max(1, floor_repeat))]
+    floor, floor_wall, _ = min(floors, key=lambda f: f[1])
     say(f"  {floor_wall:.2f} s")
     say("convert --dry-run (spectral, defaults)")
     dry, dry_wall, dry_out = _child(
@@ -249,7 +258,7 @@ def run(
     return {
         "machine": machine_line(describe_machine()),
         "image": {"path": str(image), "bytes": image.stat().st_size},
-        "floor": floor | {"process_s": floor_wall},
+        "floor": floor | {"process_s": floor_wall, "repeat": len(floors)},
         "dry_run": dry | {"process_s": dry_wall, "estimated_seconds": report.get("estimated_seconds"),
                           "n_rays": report.get("n_rays")},
         "rows": rows,
@@ -266,7 +275,7 @@ def markdown(res: dict[str, Any], width: int, height: int) -> str:
         "",
         "| | process s | in-process s | peak MB |",
         "|---|---:|---:|---:|",
-        f"| floor: OpenImageIO read + 3 × 3 matrix | {fl['process_s']:.2f} | {fl['work_s']:.2f} | {fl['peak_mb']:.0f} |",
+        f"| floor: OpenImageIO read + 3 × 3 matrix (best of {fl.get('repeat', 1)}) | {fl['process_s']:.2f} | {fl['work_s']:.2f} | {fl['peak_mb']:.0f} |",
         f"| `convert --dry-run` (spectral, defaults: {dr['n_rays']} rays) | {dr['process_s']:.2f} | "
         f"{dr['in_process_s']:.2f} | {dr['peak_mb']:.0f} |",
         f"| **dry-run ÷ floor** | **{ratio:.1f} ×** | {work_ratio:.1f} × | |",
@@ -309,6 +318,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--image", type=Path, help="use this EXR instead of the synthetic frame")
     ap.add_argument("--no-rgb3", action="store_true", help="skip the rgb3 cases")
     ap.add_argument("--json", type=Path, help="also write the results as JSON")
+    ap.add_argument("--floor-repeat", type=int, default=3, help="runs of the floor, best kept (default 3)")
     args = ap.parse_args(argv)
     width, height = args.size or ((640, 360) if args.quick else (3840, 2160))
     rays = args.rays or ([2000, 200_000] if args.quick else [2000, 20_000_000])
@@ -330,7 +340,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise SystemExit(f"cannot read {image}: {oiio.geterror()}")
             width, height = inp.spec().width, inp.spec().height
             inp.close()
-        res = run(image, rays, work, rgb3=not args.no_rgb3, log=log)
+        res = run(image, rays, work, rgb3=not args.no_rgb3, floor_repeat=args.floor_repeat, log=log)
     res["size"] = [width, height]
     if args.json is not None:
         args.json.write_text(json.dumps(res, indent=1))
