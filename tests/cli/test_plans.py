@@ -82,7 +82,7 @@ def test_progress_only_on_a_terminal_and_never_with_quiet(cli, example_png, tmp_
     piped = cli("convert", example_png, "-o", out, "--rays", "2000", "--seed", "1")
     assert piped.code == 0, piped.err
     assert piped.err.strip().splitlines() == [piped.err.strip()]  # the plan line only
-    assert piped.err.startswith("generating 2000 rays; about 64 kB, about ")
+    assert piped.err.startswith("generating 2000 rays; about 0.1 MB, about ")
     assert "\x1b" not in piped.err
 
     monkeypatch.setattr(common, "interactive", lambda: True)

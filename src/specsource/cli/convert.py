@@ -133,7 +133,7 @@ def run_convert(
                 free = f"; {plan.directory} has {format_bytes(plan.free_bytes)} free"
             print(
                 f"{'would generate' if dry_run else 'generating'} {plan.n_rays} rays"
-                f"{f' ({counts})' if counts else ''}; about {format_bytes(plan.estimated_bytes)}, "
+                f"{f' ({counts})' if counts else ''}; about {plan.estimated_bytes / 1e6:.1f} MB, "
                 f"about {_seconds(plan.estimated_seconds())}{free}",
                 file=sys.stderr,
             )
