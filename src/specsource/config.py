@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from specsource._validate import choice, number, triple
+from specsource._validate import choice, integer, number, triple
 from specsource.colourspace.options import ColourOptions
 from specsource.errors import OptionError
 from specsource.geometry import Scene, Target
@@ -47,6 +47,12 @@ __all__ = [
 ]
 
 UNITS = ("radiometric", "photometric")
+
+#: Largest ``--seed``: the job seed is a 128-bit number (fresh seeds are 128 bits of OS entropy).
+MAX_SEED = 2**128 - 1
+
+#: Largest ``--chunk-rays``: 64 times the default; a chunk's arrays then take a few GB.
+MAX_CHUNK_RAYS = 1 << 24
 
 
 @dataclass(frozen=True)
@@ -116,9 +122,11 @@ class ConvertConfig:
     rgb3
         Options of the three-colour mode.
     seed
-        Seed of the job's random streams; None draws one (and records it).
+        Seed of the job's random streams, 0 to :data:`MAX_SEED`; None draws one (and
+        records it).
     chunk_rays
-        Rays generated per chunk (memory bound; output does not depend on it).
+        Rays generated per chunk, 1 to :data:`MAX_CHUNK_RAYS` (memory bound; output does
+        not depend on it).
     units
         ``"radiometric"`` (W) or, in spectral mode, ``"photometric"`` (lm).
     description
@@ -145,17 +153,14 @@ class ConvertConfig:
         if self.mode not in MODES:
             raise OptionError("--mode", f"expected one of {', '.join(MODES)}, got {self.mode!r}")
         if self.seed is not None:
-            s = number(self.seed, "--seed", integer=True)
-            if s < 0:
-                raise OptionError(
-                    "--seed", f"expected a non-negative whole number, got {self.seed!r}"
-                )
-            object.__setattr__(self, "seed", int(s))
-        c = number(self.chunk_rays, "--chunk-rays", positive=True, integer=True)
-        object.__setattr__(self, "chunk_rays", int(c))
+            object.__setattr__(self, "seed", integer(self.seed, "--seed", maximum=MAX_SEED))
+        c = integer(self.chunk_rays, "--chunk-rays", minimum=1, maximum=MAX_CHUNK_RAYS, what="rays")
+        object.__setattr__(self, "chunk_rays", c)
         object.__setattr__(self, "units", choice(self.units, "--units", UNITS))
         if self.mode == "rgb3" and self.units != "radiometric":
-            raise OptionError("--units", "rgb3 mode writes radiometric units only (the manual's flux)")
+            raise OptionError(
+                "--units", "rgb3 mode writes radiometric units only (the manual's flux)"
+            )
 
     @property
     def crop(self) -> tuple[int, int, int, int] | None:
@@ -198,7 +203,10 @@ _GROUPS = {
 }
 
 
-def _convert(value: Any, kind: str, option: str) -> Any:
+def _convert(value: Any, opt: Option) -> Any:
+    kind, option = opt.kind, f"--{opt.name}"
+    if kind == "number" and opt.pytype is float and opt.group == "target":
+        return number(value, option)  # a finite float; the geometry checks the rest
     if kind == "triple":
         return triple(value, option)
     if kind == "str":
@@ -245,7 +253,7 @@ def build_config(options: Mapping[str, Any]) -> ConvertConfig:
     groups: dict[str, dict[str, Any]] = {name: {} for name in (*_GROUPS, "top")}
     for opt in OPTIONS:
         if opt.name in given and mode in opt.modes:
-            groups[opt.group][opt.attr] = _convert(given[opt.name], opt.kind, f"--{opt.name}")
+            groups[opt.group][opt.attr] = _convert(given[opt.name], opt)
     wavelengths = groups["wavelengths"]
     continuous = wavelengths.pop("continuous", None)
     if continuous and wavelengths.get("bands") is not None:
@@ -266,13 +274,21 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     Raises
     ------
     OptionError
-        When the file is missing or not valid TOML.
+        When the file is missing, unreadable, not UTF-8 text or not valid TOML.
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        data_bytes = p.read_bytes()
     except OSError as exc:
         raise OptionError("--config", f"{p}: cannot read ({exc.strerror or exc})") from None
+    try:
+        text = data_bytes.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise OptionError(
+            "--config",
+            f"{p}: not a TOML text file (byte 0x{data_bytes[exc.start]:02x} at offset "
+            f"{exc.start} is not UTF-8)",
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

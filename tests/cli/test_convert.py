@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from specsource.errors import SpecsourceWarning
 from specsource.formats import read_rays, read_sidecar
 from specsource.imaging import read_image
 from specsource.sampling.rgb3 import rays_per_channel
@@ -39,12 +38,12 @@ def small_png(tmp_path) -> Path:
 def test_convert_writes_every_format(cli, small_png, tmp_path, suffix, fmt):
     out = tmp_path / f"rays{suffix}"
     args = ["convert", small_png, "-o", out, "--mode", "rgb3", "--rays-per-pixel", "5", "--seed", "3", "--json"]
+    r = cli(*args)
     if suffix == ".dat":
-        # Flux-only Zemax files drop the per-ray wavelength: the writer warns about it.
-        with pytest.warns(SpecsourceWarning, match="wavelength"):
-            r = cli(*args)
-    else:
-        r = cli(*args)
+        # Flux-only Zemax files drop the per-ray wavelength: the writer warns about it, and
+        # the command line prints the warning as one "warning: ..." line.
+        lines = [line for line in r.err.splitlines() if "wavelength" in line]
+        assert lines and all(line.startswith("warning: ") for line in lines), r.err
     assert r.code == 0, r.err
     report = json.loads(r.out)
     assert report["format"] == fmt

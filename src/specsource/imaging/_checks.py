@@ -18,10 +18,13 @@ from specsource.errors import ImageError, OptionError
 
 __all__ = [
     "EXPECTED_FORMATS",
+    "JOB_BYTES_PER_PIXEL",
     "VIDEO_SUFFIXES",
+    "available_memory",
     "check_budget",
     "check_file",
     "check_integer",
+    "check_memory",
     "check_size",
     "check_time",
     "is_video",
@@ -35,6 +38,82 @@ VIDEO_SUFFIXES = frozenset(
     {".mov", ".mp4", ".m4v", ".avi", ".mkv", ".webm", ".mpg", ".mpeg", ".mxf", ".wmv", ".flv",
      ".ts", ".mts", ".m2ts", ".y4m"}
 )  # fmt: skip
+
+
+#: Memory a conversion holds at its peak per decoded pixel, besides the decoded samples:
+#: the linear working-space copies (float32 and float64), the mask, the spectral model's
+#: coefficients and the allocation's per-pixel power, counts and XYZ.  Measured with
+#: ``/usr/bin/time -v specsource convert`` on 1024² and 2048² images (spectral: 184 bytes a
+#: pixel for 8-bit PNG and float EXR alike; rgb3: about 90) and rounded up.
+JOB_BYTES_PER_PIXEL = 192
+
+
+def available_memory() -> tuple[int, str] | None:
+    """Bytes this process may still allocate, and where the limit comes from; None if unknown.
+
+    The smaller of the address-space limit (``RLIMIT_AS``, as ``ulimit -v`` and ``prlimit
+    --as`` set it) less the address space already mapped, and the system's available
+    memory (``MemAvailable`` of ``/proc/meminfo``).
+    """
+    found: list[tuple[int, str]] = []
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        if soft != resource.RLIM_INFINITY and soft > 0:
+            found.append(
+                (max(0, soft - _mapped_bytes()), f"the address-space limit of {soft} bytes")
+            )
+    except (ImportError, OSError, ValueError):  # pragma: no cover - not POSIX
+        pass
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    kb = int(line.split()[1])
+                    found.append((kb * 1024, "the memory available on this machine"))
+                    break
+    except (OSError, ValueError, IndexError):  # pragma: no cover - not Linux
+        pass
+    return min(found) if found else None
+
+
+def _mapped_bytes() -> int:
+    """The process's mapped address space (``VmSize``), 0 if unknown."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("VmSize:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):  # pragma: no cover - not Linux
+        pass
+    return 0
+
+
+def check_memory(p: str, w: int, h: int, c: int, itemsize: int) -> None:
+    """Refuse a ``w`` x ``h`` image whose conversion would not fit in the available memory.
+
+    The job's peak is estimated as ``w·h·(c·itemsize + JOB_BYTES_PER_PIXEL)`` bytes (the
+    decoded samples plus the later stages' per-pixel arrays, :data:`JOB_BYTES_PER_PIXEL`)
+    and compared with :func:`available_memory`.
+
+    Raises
+    ------
+    ImageError
+        The estimate exceeds the available memory.
+    """
+    avail = available_memory()
+    if avail is None:
+        return
+    n = w * h
+    need = n * (c * itemsize + JOB_BYTES_PER_PIXEL)
+    if need > avail[0]:
+        raise ImageError(
+            p,
+            f"image is {w}x{h} = {n} pixels; converting it needs about {need / 1e9:.2f} GB "
+            f"({c * itemsize + JOB_BYTES_PER_PIXEL} bytes a pixel) but {avail[0] / 1e9:.2f} GB "
+            f"is left under {avail[1]}; refused before decoding",
+        )
 
 
 def is_video(p: str) -> bool:
@@ -120,10 +199,14 @@ def check_size(
 ) -> None:
     """Refuse a ``w`` x ``h`` image of ``c`` channels of ``itemsize`` bytes over the budget.
 
+    Then :func:`check_memory`: the conversion's estimated peak must fit in the memory
+    left to the process.
+
     Raises
     ------
     ImageError
-        More than ``max_pixels`` pixels, or more than ``max_bytes`` bytes decoded.
+        More than ``max_pixels`` pixels, more than ``max_bytes`` bytes decoded, or more
+        memory than is available.
     """
     n = w * h
     if n > max_pixels:
@@ -139,6 +222,7 @@ def check_size(
             f"image is {w}x{h} with {c} channels = {nbytes} bytes decoded, over the memory "
             f"budget of {max_bytes} bytes (max_bytes); refused before decoding",
         )
+    check_memory(p, w, h, c, itemsize)
 
 
 def check_time(time_s: float) -> float:

@@ -7,11 +7,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from specsource._validate import choice, number, pair, triple
+from specsource._validate import choice, integer, number, pair, triple
 from specsource.errors import OptionError
 
 __all__ = [
     "DEFAULT_WAVELENGTHS_NM",
+    "MAX_RAYS",
+    "MAX_RAYS_PER_PIXEL",
     "SAMPLERS",
     "BudgetOptions",
     "Rgb3Options",
@@ -24,6 +26,14 @@ DEFAULT_WAVELENGTHS_NM = (611.0, 549.0, 464.0)
 
 SAMPLERS = ("stratified", "random")
 
+#: Most rays a job may ask for (``--rays``): 10^12, tens of terabytes in any format.
+MAX_RAYS = 10**12
+
+#: Most rays a pixel may ask for (``--rays-per-pixel`` of either mode, ``--min-rays-per-pixel``):
+#: 10^9, so that a count for every pixel of the largest image (2^28 pixels, three channels)
+#: still fits a 64-bit integer.
+MAX_RAYS_PER_PIXEL = 10**9
+
 
 @dataclass(frozen=True)
 class BudgetOptions:
@@ -32,11 +42,12 @@ class BudgetOptions:
     Parameters
     ----------
     rays_per_pixel
-        Mean rays per lit pixel (``--rays-per-pixel``; default 10 unless ``rays``).
+        Mean rays per lit pixel (``--rays-per-pixel``; default 10 unless ``rays``), at most
+        :data:`MAX_RAYS_PER_PIXEL`.
     rays
-        Total rays (``--rays``), instead of ``rays_per_pixel``.
+        Total rays (``--rays``), instead of ``rays_per_pixel``; 1 to :data:`MAX_RAYS`.
     min_rays_per_pixel
-        At least this many rays for every lit pixel.
+        At least this many rays for every lit pixel, 0 to :data:`MAX_RAYS_PER_PIXEL`.
     """
 
     rays_per_pixel: float | None = None
@@ -47,18 +58,20 @@ class BudgetOptions:
         if self.rays is not None and self.rays_per_pixel is not None:
             raise OptionError("--rays", "give --rays or --rays-per-pixel, not both")
         if self.rays is not None:
-            n = number(self.rays, "--rays", positive=True, integer=True)
-            object.__setattr__(self, "rays", int(n))
+            n = integer(self.rays, "--rays", minimum=1, maximum=MAX_RAYS, what="rays")
+            object.__setattr__(self, "rays", n)
         elif self.rays_per_pixel is not None:
-            m = number(self.rays_per_pixel, "--rays-per-pixel", positive=True)
-            object.__setattr__(self, "rays_per_pixel", m)
-        low = number(self.min_rays_per_pixel, "--min-rays-per-pixel", integer=True)
-        if low < 0:
-            raise OptionError(
-                "--min-rays-per-pixel",
-                f"expected a non-negative whole number, got {self.min_rays_per_pixel!r}",
+            m = number(
+                self.rays_per_pixel, "--rays-per-pixel", positive=True, maximum=MAX_RAYS_PER_PIXEL
             )
-        object.__setattr__(self, "min_rays_per_pixel", int(low))
+            object.__setattr__(self, "rays_per_pixel", m)
+        low = integer(
+            self.min_rays_per_pixel,
+            "--min-rays-per-pixel",
+            maximum=MAX_RAYS_PER_PIXEL,
+            what="rays",
+        )
+        object.__setattr__(self, "min_rays_per_pixel", low)
 
     @property
     def mean_rays_per_pixel(self) -> float | None:
@@ -133,7 +146,8 @@ class Rgb3Options:
     Parameters
     ----------
     rays_per_pixel
-        ``M``, the maximum rays per pixel and channel (a code value of 255 gets ``M``).
+        ``M``, the maximum rays per pixel and channel (a code value of 255 gets ``M``),
+        1 to :data:`MAX_RAYS_PER_PIXEL`.
     wavelengths_nm
         Wavelength of the red, green and blue rays, nm.
     weights
@@ -150,8 +164,14 @@ class Rgb3Options:
     luminance_offset: float = 0.0
 
     def __post_init__(self) -> None:
-        m = number(self.rays_per_pixel, "--rays-per-pixel", positive=True, integer=True)
-        object.__setattr__(self, "rays_per_pixel", int(m))
+        m = integer(
+            self.rays_per_pixel,
+            "--rays-per-pixel",
+            minimum=1,
+            maximum=MAX_RAYS_PER_PIXEL,
+            what="rays",
+        )
+        object.__setattr__(self, "rays_per_pixel", m)
         wl = triple(self.wavelengths_nm, "--wavelengths-nm")
         if any(not (100.0 <= w <= 20000.0) for w in wl):
             raise OptionError(
