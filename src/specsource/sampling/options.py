@@ -12,6 +12,7 @@ from specsource.errors import OptionError
 
 __all__ = [
     "DEFAULT_WAVELENGTHS_NM",
+    "MAX_BANDS",
     "MAX_RAYS",
     "MAX_RAYS_PER_PIXEL",
     "SAMPLERS",
@@ -25,6 +26,9 @@ __all__ = [
 DEFAULT_WAVELENGTHS_NM = (611.0, 549.0, 464.0)
 
 SAMPLERS = ("stratified", "random")
+
+#: Most uniform bands (``--bands N``).
+MAX_BANDS = 2000
 
 #: Most rays a job may ask for (``--rays``): 10^12, tens of terabytes in any format.
 MAX_RAYS = 10**12
@@ -103,10 +107,8 @@ class WavelengthOptions:
         if self.bands is not None and not (
             isinstance(self.bands, str) and self.bands.lower() == "auto"
         ):
-            nb = number(self.bands, "--bands", positive=True, integer=True)
-            if nb > 2000:
-                raise OptionError("--bands", f"expected at most 2000 bands, got {self.bands!r}")
-            object.__setattr__(self, "bands", int(nb))
+            nb = integer(self.bands, "--bands", minimum=1, maximum=MAX_BANDS, what="bands")
+            object.__setattr__(self, "bands", nb)
         elif isinstance(self.bands, str):
             object.__setattr__(self, "bands", "auto")
         tol = number(self.tolerance, "--tolerance", positive=True)
