@@ -148,7 +148,7 @@ def test_the_library_never_imports_the_cli():
     bad = sorted(
         f"{m} -> {d}"
         for m, deps in graph.items()
-        if not m.startswith("specsource.cli")
+        if not m.startswith("specsource.cli") and m != "specsource.__main__"  # entry points
         for d in deps
         if d.startswith("specsource.cli")
     )
