@@ -322,7 +322,23 @@ OPTIONS: tuple[Option, ...] = (
     Option(
         "layer", "image", "layer", "str", _SPECTRAL,
         unit="name", panel=COLOUR_PANEL,
-        help="EXR layer to read",
+        help="EXR layer to read: an RGB layer, or the spectral `S0` (emissive) or `T` (reflective)",
+    ),
+    Option(
+        "spectral-units", "image", "spectral_units", "str", _SPECTRAL,
+        unit="units", metavar="UNITS", default="the file's", panel=COLOUR_PANEL,
+        help="Units of a spectral image's values: `W/(m2 sr nm)`, `uW/(cm2 sr nm)`, "
+        "`W/(m2 sr um)`, ... or `reflectance`",
+        details="Overrides the file's (an EXR's `emissiveUnits`, an ENVI cube's "
+        "`reflectance scale factor` or `data units`); an ENVI cube that states none is "
+        "refused without it. See [spectral-input.md](spectral-input.md).",
+    ),
+    Option(
+        "ignore-spectra", "image", "ignore_spectra", "bool", _SPECTRAL,
+        pytype=bool, panel=COLOUR_PANEL,
+        help="Convert a spectral OpenEXR's RGB channels instead of its spectra",
+        details="A file with a spectral layer (`S0`, `T`) and R, G, B uses the spectra "
+        "unless this is given.",
     ),
     Option(
         "downsample", "image", "downsample", "number", _SPECTRAL,

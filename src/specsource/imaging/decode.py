@@ -52,9 +52,11 @@ from specsource.imaging._checks import (
     check_time,
     is_video,
 )
+from specsource.imaging.envi import envi_header_for, read_envi
 from specsource.imaging.image import Image, stores_cmyk
 from specsource.imaging.layers import select_layer
 from specsource.imaging.png import read_png_colour
+from specsource.imaging.spectral_exr import ExrSpectralLayout, exr_spectral_cube, parse_exr_channels
 from specsource.imaging.video import probe_video, read_video_frame
 
 if TYPE_CHECKING:
@@ -152,6 +154,8 @@ def read_image(
     layer: str | None = None,
     max_pixels: int = DEFAULT_MAX_PIXELS,
     max_bytes: int = DEFAULT_MAX_BYTES,
+    spectral_units: str | None = None,
+    ignore_spectra: bool = False,
 ) -> Image:
     """Decode one frame of an image (or video) file at its stored depth.
 
@@ -170,13 +174,24 @@ def read_image(
         For multi-part or layered files (OpenEXR): a part name, or a channel
         layer (``"diffuse"`` for ``diffuse.R``, ``diffuse.G``...); see
         :func:`~specsource.imaging.layers.select_layer`.  The image then holds that
-        layer's channels named ``R``, ``G``, ``B`` (or ``Y``) and ``A``.
+        layer's channels named ``R``, ``G``, ``B`` (or ``Y``) and ``A``.  For a spectral
+        OpenEXR, ``"S0"`` (emissive) or ``"T"`` (reflective) chooses the spectral layer.
     max_pixels
         Pixel budget: images whose header claims more than ``max_pixels`` pixels
         (width x height) are refused before any pixel is decoded.
     max_bytes
         Memory budget: images whose decoded array (width x height x channels x
         bytes per sample) would exceed ``max_bytes`` are refused before decoding.
+        The spectral channels of a spectral image are read on demand and not counted.
+    spectral_units
+        ``--spectral-units``: the units of the measured spectra (``"W/(m2 sr nm)"``,
+        ``"uW/(cm2 sr nm)"``, ``"reflectance"``...; see
+        :func:`~specsource.imaging.spectral.parse_spectral_units`), overriding the file's
+        (``emissiveUnits``; an ENVI ``reflectance scale factor`` or ``data units``).
+        Needed for an ENVI cube that does not state them.
+    ignore_spectra
+        ``--ignore-spectra``: decode a spectral OpenEXR as its RGB channels only, without
+        :attr:`Image.spectral <specsource.imaging.image.Image.spectral>`.
 
     Returns
     -------
@@ -199,6 +214,13 @@ def read_image(
         :func:`~specsource.imaging.layers.select_layer`): this is where a layer
         or part is chosen, and what colour management gets.
 
+        Spectral images (``docs/spectral-input.md``): a spectral OpenEXR in the Fichet
+        2021 layout (``S0.<λ>nm``, ``T.<λ>nm`` channels) or an ENVI cube (``.hdr`` and its
+        data file, through Spectral Python) have their spectra in ``spectral``, a
+        :class:`~specsource.imaging.spectral.SpectralCube` read in row strips; ``pixels``
+        then hold only the file's other channels (the EXR's R, G, B preview), or none
+        (shape ``(H, W, 0)``).
+
     Raises
     ------
     ImageError
@@ -207,12 +229,21 @@ def read_image(
         frame ``frame`` (or none at ``time_s``).  The message is one line and
         names the file.
     OptionError
-        Both ``frame`` and ``time_s`` given, or ``layer`` not in the file.
+        Both ``frame`` and ``time_s`` given, or ``layer`` not in the file; bad
+        ``spectral_units``.
     """
     p, head = check_file(path)
     frame = _check_frame(p, frame)
     if time_s is not None and frame != 0:
         raise OptionError("--time", "give --frame or --time, not both")
+    header = envi_header_for(p, head)
+    if header is not None:
+        return read_envi(
+            p, header, spectral_units=spectral_units, max_pixels=max_pixels,
+            frame=None if time_s is None and frame == 0 else frame,
+            layer=layer, ignore_spectra=ignore_spectra,
+        )  # fmt: skip
+    spectral = {"spectral_units": spectral_units, "ignore_spectra": ignore_spectra}
     if is_video(p):
         if layer is not None:
             raise OptionError("--layer", f"{p} is a video; layers apply to OpenEXR files")
@@ -228,10 +259,13 @@ def read_image(
     if layer is not None:
         part = _find_part(p, str(layer), max_pixels=max_pixels, max_bytes=max_bytes)
         if part is not None:
-            image = read_image(p, frame=part, max_pixels=max_pixels, max_bytes=max_bytes)
-            return select_layer(image, None)
+            image = read_image(
+                p, frame=part, max_pixels=max_pixels, max_bytes=max_bytes, **spectral
+            )
+            return image if image.channels == 0 else select_layer(image, None)
         return select_layer(
-            read_image(p, frame=frame, max_pixels=max_pixels, max_bytes=max_bytes), str(layer)
+            read_image(p, frame=frame, max_pixels=max_pixels, max_bytes=max_bytes, **spectral),
+            str(layer),
         )
     max_pixels = check_budget(p, "max_pixels", max_pixels)
     max_bytes = check_budget(p, "max_bytes", max_bytes)
@@ -249,14 +283,28 @@ def read_image(
                     f"frame{'s' if frames != 1 else ''} (0 to {frames - 1}){corrupt}",
                 )
             spec = inp.spec()
-            _check_spec(p, spec, max_pixels=max_pixels, max_bytes=max_bytes)
+            fmt = inp.format_name()
+            layout = parse_exr_channels(p, _stored_names(spec)) if fmt == "openexr" else None
+            keep = _plain_channels(p, spec, layout, ignore_spectra)
+            _check_spec(
+                p, spec, max_pixels=max_pixels, max_bytes=max_bytes,
+                channels=None if keep is None else len(keep),
+            )  # fmt: skip
             early = _input_error(inp)
-        fmt = inp.format_name()
         if early:
             raise ImageError(p, f"corrupt or truncated image data ({fmt}): {_clean(early, p)}")
-        pixels = _read_pixels(p, inp, spec, frame, fmt)
+        pixels = _read_pixels(p, inp, spec, frame, fmt, keep)
         # Everything from this frame's spec before seeking on to count the frames.
-        stored, metadata, names = _header(spec)
+        stored, metadata, names = _header(spec, keep)
+        cube = None
+        if layout is not None and not ignore_spectra:
+            cube = exr_spectral_cube(
+                p, spec, layout, frame, metadata, spectral_units=spectral_units
+            )
+        elif layout is not None:
+            metadata["specsource:spectral_ignored"] = (
+                f"{len(layout.spectral)} spectral channels ignored (--ignore-spectra)"
+            )
         with _LIMITS_LOCK, _oiio_limits(max_bytes):
             frames, frames_error = _count_frames(inp, start=frame + 1, spec=spec)
     _warn_frames(p, frames, frames_error)
@@ -275,7 +323,22 @@ def read_image(
         frame=frame,
         metadata=metadata,
         cmyk=cmyk,
+        spectral=cube,
     )
+
+
+def _plain_channels(
+    p: str, spec: Any, layout: ExrSpectralLayout | None, ignore_spectra: bool
+) -> list[int] | None:
+    """Channels decoded into ``pixels``: all (None), or those of no spectral layer."""
+    if layout is None:
+        return None
+    keep = [i for i in range(int(spec.nchannels)) if i not in layout.spectral]
+    if ignore_spectra and not keep:
+        raise OptionError(
+            "--ignore-spectra", f"{p} holds only spectral channels: no RGB to fall back on"
+        )
+    return keep
 
 
 def probe_image(
@@ -416,17 +479,29 @@ def _find_part(p: str, name: str, *, max_pixels: int, max_bytes: int) -> int | N
     return None
 
 
-def _header(spec: Any) -> tuple[Any, dict[str, Any], tuple[str, ...]]:
+def _header(
+    spec: Any, keep: list[int] | None = None
+) -> tuple[Any, dict[str, Any], tuple[str, ...]]:
     """(widest stored sample type, metadata, channel names) of the current sub-image.
 
     The metadata holds ``specsource:stored_type`` and, where the names read from the
-    file differ from ``channel_names``, ``specsource:stored_channel_names``.
+    file differ from ``channel_names``, ``specsource:stored_channel_names``.  With
+    ``keep``, the names are those of the channels ``keep`` (a spectral OpenEXR's plain
+    channels).
     """
     stored = _stored_type(spec)
     metadata = _metadata(spec)
     metadata["specsource:stored_type"] = str(stored)
     file_names = _stored_names(spec)
     names = _channel_names(spec, file_names)
+    if keep is not None:
+        alpha = int(spec.alpha_channel)
+        file_names = tuple(file_names[i] for i in keep)
+        plain = ["A" if i == alpha else file_names[j] for j, i in enumerate(keep)]
+        colour = [j for j, i in enumerate(keep) if i != alpha]
+        if len(colour) == 1:
+            plain[colour[0]] = "Y"
+        names = tuple(plain)
     if file_names != names:
         metadata["specsource:stored_channel_names"] = file_names
     return stored, metadata, names
@@ -510,8 +585,13 @@ def _check_frame(p: str, frame: int) -> int:
     return f
 
 
-def _check_spec(p: str, spec: Any, *, max_pixels: int, max_bytes: int) -> None:
-    """Refuse what the header describes before a single pixel is read."""
+def _check_spec(
+    p: str, spec: Any, *, max_pixels: int, max_bytes: int, channels: int | None = None
+) -> None:
+    """Refuse what the header describes before a single pixel is read.
+
+    ``channels``: how many of them will be decoded (default: all).
+    """
     w, h, c, d = int(spec.width), int(spec.height), int(spec.nchannels), int(spec.depth)
     if spec.deep:
         raise ImageError(p, "deep images are not supported; expected a flat image")
@@ -521,6 +601,7 @@ def _check_spec(p: str, spec: Any, *, max_pixels: int, max_bytes: int) -> None:
         raise ImageError(
             p, f"header claims a {w}x{h} image with {c} channels; expected at least 1x1x1"
         )
+    c = c if channels is None else max(1, channels)
     check_size(p, w, h, c, _read_type(spec)[2], max_pixels=max_pixels, max_bytes=max_bytes)
 
 
@@ -733,12 +814,33 @@ def _bit_depth(stored: Any) -> int:
     return int(stored.size()) * 8
 
 
-def _read_pixels(p: str, inp: Any, spec: Any, frame: int, fmt: str) -> np.ndarray:
-    """Decode the current sub-image, rejecting partial or corrupt data."""
+def _read_pixels(
+    p: str, inp: Any, spec: Any, frame: int, fmt: str, keep: list[int] | None = None
+) -> np.ndarray:
+    """Decode the current sub-image (channels ``keep``, default all), rejecting bad data."""
+    if keep is not None:
+        if not keep:
+            return np.zeros((int(spec.height), int(spec.width), 0), dtype=np.float32)
+        runs: list[list[int]] = []
+        for i in keep:
+            if runs and runs[-1][-1] + 1 == i:
+                runs[-1].append(i)
+            else:
+                runs.append([i])
+        parts = [_read_pixels_range(p, inp, spec, frame, fmt, (r[0], r[-1] + 1)) for r in runs]
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=2)
+    return _read_pixels_range(p, inp, spec, frame, fmt)
+
+
+def _read_pixels_range(
+    p: str, inp: Any, spec: Any, frame: int, fmt: str, channels: tuple[int, int] | None = None
+) -> np.ndarray:
+    """Decode channels ``channels`` (begin, end; default all) of the current sub-image."""
     request, _, _ = _read_type(spec)
-    nch = int(spec.nchannels)
+    chbegin, chend = channels or (0, int(spec.nchannels))
+    nch = chend - chbegin
     try:
-        pixels = inp.read_image(frame, 0, 0, nch, request)
+        pixels = inp.read_image(frame, 0, chbegin, chend, request)
     except MemoryError:
         raise ImageError(
             p,

@@ -10,9 +10,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from specsource.errors import SpecsourceWarning
+from specsource.errors import ImageError, SpecsourceWarning
+from specsource.imaging.spectral import SpectralCube
 
-__all__ = ["Image", "coverage", "stores_cmyk"]
+__all__ = ["Image", "coverage", "spectral_only_error", "stores_cmyk"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,6 +48,11 @@ class Image:
         OpenImageIO's naive RGB conversion; colour management converts these with
         the file's CMYK ICC profile.  ``None`` for every other image, and where
         they could not be read (``metadata["specsource:cmyk_error"]`` says why).
+    spectral : SpectralCube, optional
+        The measured spectra of a spectral image (a spectral OpenEXR's ``S0`` or ``T``
+        layer, an ENVI cube), read in row strips; ``None`` for RGB images.  ``pixels``
+        then hold the file's other channels (an EXR's R, G, B preview) or none at all
+        (shape ``(H, W, 0)``: ENVI, or an EXR without a preview).
     """
 
     path: str
@@ -59,6 +65,7 @@ class Image:
     frame: int = 0
     metadata: dict[str, Any] = field(default_factory=dict)
     cmyk: npt.NDArray[np.uint8] | None = field(default=None, repr=False)
+    spectral: SpectralCube | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.pixels.ndim != 3:
@@ -71,6 +78,12 @@ class Image:
         if self.cmyk is not None and self.cmyk.shape != (*self.pixels.shape[:2], 4):
             raise ValueError(
                 f"Image.cmyk: expected shape {(*self.pixels.shape[:2], 4)}, got {self.cmyk.shape}"
+            )
+        cube = self.spectral
+        if cube is not None and (cube.height, cube.width) != self.pixels.shape[:2]:
+            raise ValueError(
+                f"Image.spectral: a {cube.width}x{cube.height} cube for a "
+                f"{self.width}x{self.height} image"
             )
 
     @property
@@ -111,6 +124,8 @@ class Image:
             return np.repeat(self.pixels[..., idx[:1]], 3, axis=2)
         if len(idx) == 2:  # e.g. luminance + something: take the first as grey
             return np.repeat(self.pixels[..., idx[:1]], 3, axis=2)
+        if self.spectral is not None:
+            raise spectral_only_error(self)
         raise ValueError(f"{self.path}: no colour channels in {self.channel_names}")
 
     def alpha(self) -> np.ndarray | None:
@@ -140,6 +155,21 @@ class Image:
             return ((rgb.astype(np.uint32) * 2 + 257) // 514).astype(np.uint8)
         v = np.nan_to_num(rgb.astype(np.float64), nan=0.0, posinf=1.0, neginf=0.0)
         return np.rint(np.clip(v, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+def spectral_only_error(image: Image) -> ImageError:
+    """The error for a spectral image without RGB channels given to an RGB stage.
+
+    Measured spectra are not converted to rays yet: a spectral file converts through its
+    RGB preview, and one without a preview cannot be converted.
+    """
+    cube = image.spectral
+    what = cube.describe() if cube is not None else "spectral data"
+    return ImageError(
+        image.path,
+        f"spectral input is not yet converted to rays ({what}) and the file has no RGB "
+        "channels to convert instead",
+    )
 
 
 def stores_cmyk(metadata: Mapping[str, Any]) -> bool:

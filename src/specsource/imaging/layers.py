@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 
 from specsource.errors import OptionError
-from specsource.imaging.image import Image
+from specsource.imaging.image import Image, spectral_only_error
 
 __all__ = ["list_layers", "select_layer", "stored_channel_names"]
 
@@ -93,7 +93,10 @@ def select_layer(image: Image, layer: str | None = None) -> Image:
         The layer's name (``"diffuse"`` for ``diffuse.R``...; ``""`` for the
         unnamed layer), or ``None``: the unnamed layer when it has colour, else
         the only layer that has, else the image as it is when it has no named
-        layers (channels taken in order).
+        layers (channels taken in order).  A spectral layer of a spectral OpenEXR
+        (``"S0"``, ``"T"``: :attr:`Image.spectral
+        <specsource.imaging.image.Image.spectral>`) chooses the spectra; the colour
+        channels (the RGB preview) stay as they are.
 
     Returns
     -------
@@ -112,7 +115,17 @@ def select_layer(image: Image, layer: str | None = None) -> Image:
         An image reduced to one layer holds no other, and another part of a
         multi-part file is not in the image: choose those when decoding
         (:func:`~specsource.imaging.decode.read_image` ``layer=``).
+    ImageError
+        A spectral image without colour channels (measured spectra are not converted to
+        rays yet), unless ``layer`` chooses its spectral layer.
     """
+    cube = image.spectral
+    if cube is not None and layer is not None and str(layer) in cube.components:
+        return replace(image, spectral=cube.with_component(str(layer)))
+    if cube is not None and layer is None and not any(
+        i != image.alpha_index for i in range(image.channels)
+    ):
+        raise spectral_only_error(image)
     chosen_before = _chosen(image)
     if chosen_before is not None:
         if layer is None or str(layer) == chosen_before:
@@ -144,6 +157,9 @@ def select_layer(image: Image, layer: str | None = None) -> Image:
         chosen = str(layer)
         if chosen not in available:
             listed = ", ".join(repr(n) for n in available) or "none with R, G, B or Y channels"
+            if cube is not None:
+                spectral = ", ".join(repr(c) for c in cube.components)
+                listed = f"{listed} or the spectral layers {spectral}" if available else spectral
             raise OptionError(
                 "--layer", f"no layer {chosen!r} in {image.path}; expected one of {listed}"
             )

@@ -7,6 +7,7 @@ from typing import Any
 
 from specsource._validate import number
 from specsource.errors import OptionError
+from specsource.imaging.spectral import parse_spectral_units
 
 __all__ = ["ImageOptions"]
 
@@ -32,7 +33,14 @@ class ImageOptions:
     Parameters
     ----------
     layer
-        EXR layer to decode (spectral mode).
+        EXR layer to decode (spectral mode): an RGB layer, or a spectral one (``"S0"``,
+        ``"T"``).
+    spectral_units
+        Units of a spectral image's values (``"W/(m2 sr nm)"``, ``"uW/(cm2 sr nm)"``,
+        ``"reflectance"``...), overriding the file's; needed for an ENVI cube that states
+        none.  Checked here (:func:`~specsource.imaging.spectral.parse_spectral_units`).
+    ignore_spectra
+        Use a spectral OpenEXR's RGB channels, not its spectra.
     crop
         ``(x, y, w, h)`` pixels of the image to convert (their place in the scene is kept).
     downsample
@@ -42,8 +50,17 @@ class ImageOptions:
     layer: str | None = None
     crop: tuple[int, int, int, int] | None = None
     downsample: int = 1
+    spectral_units: str | None = None
+    ignore_spectra: bool = False
 
     def __post_init__(self) -> None:
+        if self.spectral_units is not None:
+            parse_spectral_units(str(self.spectral_units))
+            object.__setattr__(self, "spectral_units", str(self.spectral_units))
+        if not isinstance(self.ignore_spectra, bool):
+            raise OptionError(
+                "--ignore-spectra", f"expected true or false, got {self.ignore_spectra!r}"
+            )
         if self.crop is not None:
             object.__setattr__(self, "crop", _crop(self.crop))
         d = number(self.downsample, "--downsample", positive=True, integer=True)
