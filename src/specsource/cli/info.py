@@ -28,7 +28,21 @@ def info_command(
         float | None,
         typer.Option("--time", help="Instead of --frame: the frame at this time, seconds."),
     ] = None,
-    layer: Annotated[str | None, typer.Option(help="OpenEXR layer or part (e.g. diffuse).")] = None,
+    layer: Annotated[
+        str | None,
+        typer.Option(help="OpenEXR layer or part (e.g. diffuse), or spectral layer S0 or T."),
+    ] = None,
+    spectral_units: Annotated[
+        str | None,
+        typer.Option(
+            help="Units of a spectral image's values, e.g. 'W/(m2 sr nm)', 'uW/(cm2 sr nm)', "
+            "'reflectance' (default: the file's)."
+        ),
+    ] = None,
+    ignore_spectra: Annotated[
+        bool,
+        typer.Option("--ignore-spectra", help="Read a spectral OpenEXR as its RGB channels."),
+    ] = False,
     colourspace: Annotated[
         str | None,
         typer.Option(help="Input colour space (overrides detection), e.g. 'Adobe RGB (1998)'."),
@@ -57,7 +71,11 @@ def info_command(
     ] = False,
     json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
-    """Describe an image: format, size, depth, frames, colour space and linear RGB range."""
+    """Describe an image: format, size, depth, frames, colour space and linear RGB range.
+
+    For a spectral image (spectral OpenEXR, ENVI cube), also its spectra: layer,
+    wavelengths, units and value range.
+    """
     from specsource.cli._common import print_json
     from specsource.report.image import image_info
 
@@ -67,6 +85,8 @@ def info_command(
         time_s=time,
         upsampling=upsampling,
         layer=layer,
+        spectral_units=spectral_units,
+        ignore_spectra=ignore_spectra or None,
         colourspace=colourspace,
         working_space=working_space,
         nan=nan,
@@ -81,6 +101,10 @@ def info_command(
     for key, value in info.items():
         if value is None or value == []:
             continue
+        if key == "spectral":
+            for label, line in _spectral_lines(value):
+                print(f"{label:<{width}}  {line}")
+            continue
         if key == "upsampling":
             value = _upsampling_line(value)
         if isinstance(value, list) and value and isinstance(value[0], float):
@@ -90,6 +114,24 @@ def info_command(
                 print(f"{'warning':<{width}}  {line}")
             continue
         print(f"{key:<{width}}  {value}")
+
+
+def _spectral_lines(s: dict[str, Any]) -> list[tuple[str, str]]:
+    """``info``'s lines for a spectral image: its layer, the others, its values."""
+    source = {"option": " (--spectral-units)", "assumed": " (assumed)"}.get(s["units_source"], "")
+    lines = [("spectral", s["summary"] + source)]
+    others = [c for c in s["components"] if c != s["component"]]
+    if others:
+        lines.append(("spectral_layers", ", ".join(s["components"])))
+    if s["value_min"] is None:
+        values = "no finite value"
+    else:
+        values = f"{s['value_min']:.6g} to {s['value_max']:.6g}"
+        if s["quantity"] == "radiance":
+            values += " W/(m2 sr nm)"
+    values += f"; NaN/Inf in {s['nan_pixels']} pixels, negative in {s['negative_pixels']} pixels"
+    lines.append(("spectral_values", values))
+    return lines
 
 
 def _upsampling_line(u: dict[str, Any]) -> str:

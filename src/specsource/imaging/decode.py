@@ -243,7 +243,6 @@ def read_image(
             frame=None if time_s is None and frame == 0 else frame,
             layer=layer, ignore_spectra=ignore_spectra,
         )  # fmt: skip
-    spectral = {"spectral_units": spectral_units, "ignore_spectra": ignore_spectra}
     if is_video(p):
         if layer is not None:
             raise OptionError("--layer", f"{p} is a video; layers apply to OpenEXR files")
@@ -260,13 +259,15 @@ def read_image(
         part = _find_part(p, str(layer), max_pixels=max_pixels, max_bytes=max_bytes)
         if part is not None:
             image = read_image(
-                p, frame=part, max_pixels=max_pixels, max_bytes=max_bytes, **spectral
-            )
+                p, frame=part, max_pixels=max_pixels, max_bytes=max_bytes,
+                spectral_units=spectral_units, ignore_spectra=ignore_spectra,
+            )  # fmt: skip
             return image if image.channels == 0 else select_layer(image, None)
-        return select_layer(
-            read_image(p, frame=frame, max_pixels=max_pixels, max_bytes=max_bytes, **spectral),
-            str(layer),
-        )
+        whole = read_image(
+            p, frame=frame, max_pixels=max_pixels, max_bytes=max_bytes,
+            spectral_units=spectral_units, ignore_spectra=ignore_spectra,
+        )  # fmt: skip
+        return select_layer(whole, str(layer))
     max_pixels = check_budget(p, "max_pixels", max_pixels)
     max_bytes = check_budget(p, "max_bytes", max_bytes)
     _check_gif_screen(p, head, max_pixels=max_pixels, max_bytes=max_bytes)

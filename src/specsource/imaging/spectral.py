@@ -46,10 +46,11 @@ Quantity = Literal["radiance", "reflectance"]
 
 _SPEED_OF_LIGHT = 299_792_458.0
 
-_SI = {
-    "Y": 1e24, "Z": 1e21, "E": 1e18, "P": 1e15, "T": 1e12, "G": 1e9, "M": 1e6, "k": 1e3,
-    "h": 1e2, "da": 1e1, "": 1.0, "d": 1e-1, "c": 1e-2, "m": 1e-3, "u": 1e-6, "n": 1e-9,
-    "p": 1e-12, "f": 1e-15, "a": 1e-18, "z": 1e-21, "y": 1e-24,
+#: SI prefixes of the Fichet 2021 channel names, as powers of ten.
+_SI_EXPONENT = {
+    "Y": 24, "Z": 21, "E": 18, "P": 15, "T": 12, "G": 9, "M": 6, "k": 3, "h": 2, "da": 1,
+    "": 0, "d": -1, "c": -2, "m": -3, "u": -6, "n": -9, "p": -12, "f": -15, "a": -18,
+    "z": -21, "y": -24,
 }  # fmt: skip
 
 _LENGTH_WORDS = {

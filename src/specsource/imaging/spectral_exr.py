@@ -26,7 +26,7 @@ import numpy.typing as npt
 
 from specsource.errors import ImageError, OptionError
 from specsource.imaging.spectral import (
-    _SI,
+    _SI_EXPONENT,
     SpectralCube,
     SpectralUnits,
     parse_spectral_units,
@@ -56,10 +56,14 @@ def _to_nm(value: str, prefix: str | None, unit: str) -> float | None:
         x = float(value.replace(",", "."))
     except ValueError:
         return None
-    factor = _SI[prefix or ""]
+    exponent = _SI_EXPONENT[prefix or ""]
     if unit == "m":
-        return x * factor * 1e9
-    return _SPEED_OF_LIGHT / (x * factor) * 1e9 if x > 0 else None
+        nm = x * 10.0**exponent * 1e9 if exponent + 9 < 0 else x * 10.0 ** (exponent + 9)
+    elif x > 0:
+        nm = _SPEED_OF_LIGHT / (x * 10.0**exponent) * 1e9
+    else:
+        return None
+    return float(f"{nm:.12g}")
 
 
 @dataclass(frozen=True)
@@ -118,8 +122,8 @@ def parse_exr_channels(path: str, names: tuple[str, ...]) -> ExrSpectralLayout |
         m = _NAME.fullmatch(name)
         if m is None:
             continue
-        wl = _to_nm(m["v1"], m["p1"], m["u1"])
-        if wl is None:
+        nm = _to_nm(m["v1"], m["p1"], m["u1"])
+        if nm is None:
             continue
         if m["v2"] is not None:
             if m["layer"] != "T" or _to_nm(m["v2"], m["p2"], m["u2"]) is None:
@@ -132,7 +136,7 @@ def parse_exr_channels(path: str, names: tuple[str, ...]) -> ExrSpectralLayout |
         if m["layer"] in ("S1", "S2", "S3"):
             polarised += 1
         else:
-            found.setdefault(m["layer"], []).append((wl, i, name))
+            found.setdefault(m["layer"], []).append((nm, i, name))
     if not spectral:
         return None
     if not found:
