@@ -61,3 +61,60 @@ def write_oiio():
 def png_bytes():
     """``png_bytes(width, height, idat, colour_type=2)``: a hand-made PNG's bytes."""
     return _png_bytes
+
+
+def _write_fichet(
+    path: Path,
+    layers: dict[str, tuple[list[float], np.ndarray]],
+    *,
+    rgb: np.ndarray | None = None,
+    extra: dict[str, np.ndarray] | None = None,
+    fmt: str = "float",
+    tile: int = 0,
+    **attrs: object,
+) -> Path:
+    """A spectral OpenEXR in the Fichet 2021 layout, channels named by hand.
+
+    ``layers``: layer (``"S0"``, ``"T"``...) → (wavelengths in nm, values ``(H, W, K)``);
+    channel names ``<layer>.<λ with a decimal comma>nm``.  ``rgb``: ``(H, W, 3)`` preview
+    written as R, G, B.  ``extra``: more channels by name (``(H, W)`` each).
+    """
+    import OpenImageIO as oiio
+
+    names: list[str] = []
+    planes: list[np.ndarray] = []
+    if rgb is not None:
+        names += ["R", "G", "B"]
+        planes += [rgb[..., i] for i in range(3)]
+    for layer, (wl, values) in layers.items():
+        for k, w in enumerate(wl):
+            names.append(f"{layer}.{str(float(w)).replace('.', ',')}nm")
+            planes.append(values[..., k])
+    for name, plane in (extra or {}).items():
+        names.append(name)
+        planes.append(plane)
+    data = np.ascontiguousarray(np.stack(planes, axis=-1), dtype=np.float32)
+    h, w, c = data.shape
+    spec = oiio.ImageSpec(w, h, c, fmt)
+    spec.channelnames = tuple(names)
+    if tile:
+        spec.tile_width = spec.tile_height = tile
+    for key, value in attrs.items():
+        spec.attribute(key, value)
+    out = oiio.ImageOutput.create(str(path))
+    assert out is not None and out.open(str(path), spec), oiio.geterror()
+    assert out.write_image(data), out.geterror()
+    assert out.close()
+    return path
+
+
+@pytest.fixture
+def write_fichet():
+    """``write_fichet(path, {layer: (wavelengths, values)}, rgb=None, extra=None, **attrs)``."""
+    return _write_fichet
+
+
+@pytest.fixture
+def envi():
+    """Spectral Python's ENVI module (tests skip without the ``envi`` extra)."""
+    return pytest.importorskip("spectral.io.envi")
