@@ -2,8 +2,8 @@
 
 The header is read with Spectral Python (``spectral.envi``, the optional extra
 ``specsource[envi]``), which also finds the data file beside it (``cube.hdr`` →
-``cube``, ``cube.img``, ``cube.dat``, ``cube.raw``...).  The data are memory-mapped here
-with the header's data type, byte order, header offset and interleave (BSQ, BIL, BIP; any
+``cube``, ``cube.img``, ``cube.dat``, ``cube.raw``...).  The data are read here, strip by
+strip, with the header's data type, byte order, header offset and interleave (BSQ, BIL, BIP; any
 case: Spectral Python reads ``interleave = Bil`` as BSQ), so that a strip of rows is read
 without the rest (``research/spectral_images.md`` §2).  Applied once, per strip:
 ``bbl`` (bad bands dropped), ``data gain values`` / ``data offset values``,
@@ -152,7 +152,12 @@ def _units(
 
 
 class _EnviRows:
-    """Rows of a memory-mapped ENVI data file as ``(rows, W, K)`` float32, bands selected."""
+    """Rows of an ENVI data file as ``(rows, W, K)`` float32, bands selected and scaled.
+
+    A strip is read with positioned reads (one per strip for BIL and BIP, one per band for
+    BSQ) rather than through a memory map, so that the process holds the strip and no
+    more: mapped file pages would count in its resident memory.
+    """
 
     def __init__(
         self,
@@ -171,40 +176,48 @@ class _EnviRows:
         self.path, self.data, self.dtype, self.offset = path, data, dtype, offset
         self.interleave, self.shape = interleave, shape
         self.bands, self.gain, self.add, self.ignore, self.divide = bands, gain, add, ignore, divide
-        self._map: np.memmap[Any, Any] | None = None
-        self._lock = threading.Lock()
 
-    def _mapped(self) -> np.memmap[Any, Any]:
-        with self._lock:
-            if self._map is None:
-                h, w, b = self.shape
-                stored = {"bsq": (b, h, w), "bil": (h, b, w), "bip": (h, w, b)}[self.interleave]
-                try:
-                    self._map = np.memmap(
-                        self.data, dtype=self.dtype, mode="r", offset=self.offset, shape=stored
-                    )
-                except (OSError, ValueError) as exc:
-                    raise ImageError(self.path, f"cannot map the ENVI data file: {exc}") from None
-            return self._map
+    def _fetch(self, f: Any, first: int, count: int) -> npt.NDArray[Any]:
+        """``count`` samples from sample index ``first`` of the data."""
+        f.seek(self.offset + first * self.dtype.itemsize)
+        raw = np.fromfile(f, dtype=self.dtype, count=count)
+        if raw.size != count:
+            raise ImageError(
+                self.path, f"ENVI data file {os.path.basename(self.data)} ended early"
+            )
+        return raw
 
     def read(self, start: int, stop: int) -> npt.NDArray[np.float32]:
-        mm = self._mapped()
-        if self.interleave == "bsq":
-            raw = np.asarray(mm[self.bands, start:stop, :]).transpose(1, 2, 0)
-        elif self.interleave == "bil":
-            raw = np.asarray(mm[start:stop][:, self.bands, :]).transpose(0, 2, 1)
-        else:
-            raw = np.asarray(mm[start:stop][:, :, self.bands])
-        out = raw.astype(np.float32)
+        h, w, b = self.shape
+        rows = stop - start
+        out = np.empty((rows, w, self.bands.size), dtype=np.float32)
+        with open(self.data, "rb") as f:
+            if self.interleave == "bsq":
+                for j, band in enumerate(self.bands):
+                    plane = self._fetch(f, (int(band) * h + start) * w, rows * w)
+                    out[..., j] = self._scaled(plane.reshape(rows, w), j)
+            else:
+                raw = self._fetch(f, start * w * b, rows * w * b)
+                if self.interleave == "bil":
+                    cube = raw.reshape(rows, b, w)[:, self.bands, :].transpose(0, 2, 1)
+                else:
+                    cube = raw.reshape(rows, w, b)[:, :, self.bands]
+                out[...] = self._scaled(cube, None)
+        return out
+
+    def _scaled(self, raw: npt.NDArray[Any], band: int | None) -> npt.NDArray[np.float32]:
+        """Stored samples (one band, or all in the last axis) as float32, factors applied."""
+        v = raw.astype(np.float32)
+        pick = slice(None) if band is None else band
         if self.gain is not None:
-            out *= self.gain
+            v *= self.gain[pick]
         if self.add is not None:
-            out += self.add
+            v += self.add[pick]
         if self.ignore is not None:
-            out[raw == self.ignore] = np.nan
+            v[raw == self.ignore] = np.nan
         if self.divide != 1.0:
-            out /= np.float32(self.divide)
-        return np.ascontiguousarray(out)
+            v /= np.float32(self.divide)
+        return v
 
 
 def read_envi(
