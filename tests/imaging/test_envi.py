@@ -207,3 +207,14 @@ def test_radiance_hdr_is_not_envi(tmp_path, write_oiio):
     path = write_oiio(tmp_path / "pic.hdr", np.full((2, 3, 3), 0.5, np.float32))
     img = read_image(path)
     assert img.format == "hdr" and img.spectral is None
+
+
+def test_probe_image_reads_the_header_only(tmp_path, envi):
+    from specsource.imaging import probe_image
+
+    hdr = _save(envi, tmp_path / "p.hdr", _cube())  # no units: probing does not need them
+    info = probe_image(hdr)
+    assert (info.format, info.width, info.height, info.channels, info.frames) == (
+        "envi", 5, 7, 0, 1,
+    )  # fmt: skip
+    assert info.bit_depth == 32 and info.is_float

@@ -379,6 +379,12 @@ def probe_image(
     max_bytes = check_budget(p, "max_bytes", max_bytes)
     if is_video(p):
         return _probe_video(p, max_pixels=max_pixels, max_bytes=max_bytes)
+    header = envi_header_for(p, head)
+    if header is not None:  # the header is all read_envi reads; the cube is ImageInfo's
+        img = read_envi(p, header, spectral_units="reflectance", max_pixels=max_pixels)
+        return ImageInfo(
+            p, "envi", img.width, img.height, 0, (), img.bit_depth, img.is_float, 1, img.metadata
+        )
     _check_gif_screen(p, head, max_pixels=max_pixels, max_bytes=max_bytes)
     with _opened(p, max_pixels=max_pixels, max_bytes=max_bytes) as inp:
         spec = inp.spec()

@@ -18,7 +18,6 @@ ENVI has no standard key for radiometric units: a cube is reflectance when it ha
 from __future__ import annotations
 
 import os
-import threading
 import warnings
 from typing import Any
 
