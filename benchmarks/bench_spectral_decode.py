@@ -15,6 +15,7 @@ memory before decoding) and wall time.  Issue 12 asks for a peak of at most 1.5 
 Usage::
 
     python benchmarks/bench_spectral_decode.py [DIR] [--size WxH] [--bands K] [--keep]
+        [--only envi|exr]
 
 ``DIR`` holds the files (a temporary folder by default; about 8 GB of disk for 4K).
 """
@@ -131,6 +132,7 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--size", default="3840x2160")
     parser.add_argument("--bands", type=int, default=81)
     parser.add_argument("--keep", action="store_true", help="keep the files in DIR")
+    parser.add_argument("--only", choices=("envi", "exr"), help="measure one kind of file")
     args = parser.parse_args(argv)
     width, height = (int(v) for v in args.size.lower().split("x"))
     wl = np.linspace(380.0, 780.0, args.bands)
@@ -142,6 +144,8 @@ def main(argv: list[str]) -> None:
             ("ENVI BSQ float32", lambda p: write_envi(p / "cube_bsq.hdr", width, height, wl, "bsq")),
             ("EXR zip float32", lambda p: write_exr(p / "cube.exr", width, height, wl)),
         ):
+            if args.only and not name.lower().startswith(args.only):
+                continue
             t0 = time.perf_counter()
             files[name] = write(folder)
             print(f"wrote {name} in {time.perf_counter() - t0:.1f} s", file=sys.stderr)

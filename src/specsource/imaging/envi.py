@@ -190,23 +190,26 @@ class _EnviRows:
         h, w, b = self.shape
         rows = stop - start
         out = np.empty((rows, w, self.bands.size), dtype=np.float32)
+        every = self.bands.size == b and bool(np.all(self.bands == np.arange(b)))
         with open(self.data, "rb") as f:
             if self.interleave == "bsq":
                 for j, band in enumerate(self.bands):
                     plane = self._fetch(f, (int(band) * h + start) * w, rows * w)
-                    out[..., j] = self._scaled(plane.reshape(rows, w), j)
-            else:
-                raw = self._fetch(f, start * w * b, rows * w * b)
-                if self.interleave == "bil":
-                    cube = raw.reshape(rows, b, w)[:, self.bands, :].transpose(0, 2, 1)
-                else:
-                    cube = raw.reshape(rows, w, b)[:, :, self.bands]
-                out[...] = self._scaled(cube, None)
+                    out[..., j] = plane.reshape(rows, w)
+                    self._apply(out[..., j], plane.reshape(rows, w), j)
+                return out
+            raw = self._fetch(f, start * w * b, rows * w * b)
+        if self.interleave == "bil":
+            cube = raw.reshape(rows, b, w).transpose(0, 2, 1)
+        else:
+            cube = raw.reshape(rows, w, b)
+        cube = cube if every else cube[:, :, self.bands]
+        out[...] = cube
+        self._apply(out, cube, None)
         return out
 
-    def _scaled(self, raw: npt.NDArray[Any], band: int | None) -> npt.NDArray[np.float32]:
-        """Stored samples (one band, or all in the last axis) as float32, factors applied."""
-        v = raw.astype(np.float32)
+    def _apply(self, v: npt.NDArray[np.float32], raw: npt.NDArray[Any], band: int | None) -> None:
+        """Apply gain, offset, ignore value and scale factor to ``v`` (from ``raw``) in place."""
         pick = slice(None) if band is None else band
         if self.gain is not None:
             v *= self.gain[pick]
@@ -216,7 +219,6 @@ class _EnviRows:
             v[raw == self.ignore] = np.nan
         if self.divide != 1.0:
             v /= np.float32(self.divide)
-        return v
 
 
 def read_envi(
