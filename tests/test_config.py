@@ -125,7 +125,7 @@ def test_each_stage_gets_only_its_own_options():
     assert fields["budget"] == {"rays_per_pixel", "rays", "min_rays_per_pixel"}
     assert fields["wavelengths"] == {"bands", "tolerance", "range_nm"}
     assert fields["sampling"] == {"sampler"}
-    assert fields["image"] == {"layer", "crop", "downsample"}
+    assert fields["image"] == {"layer", "crop", "downsample", "spectral_units", "ignore_spectra"}
     assert build_config({"rays": 1000}).budget.mean_rays_per_pixel is None
 
 
