@@ -166,7 +166,8 @@ class ConvertConfig:
         """The options as a JSON/TOML-friendly mapping keyed by option name.
 
         Every option of the job's mode is listed (None where not given), in the order of
-        :data:`OPTIONS`; ``continuous`` and ``chunk-rays`` are implied by other keys and left out.
+        :data:`OPTIONS`; ``continuous`` and ``chunk-rays`` are implied by other keys and left out,
+        ``spectral-units`` and ``ignore-spectra`` are listed only when given.
         """
         out: dict[str, Any] = {}
         for opt in OPTIONS:
@@ -179,11 +180,17 @@ class ConvertConfig:
                 out[opt.name] = None
                 continue
             value = getattr(self if opt.group == "top" else getattr(self, opt.group), opt.attr)
+            if opt.name in _RECORDED_WHEN_GIVEN and value in (None, False):
+                continue
             out[opt.name] = list(value) if isinstance(value, tuple) else value
         return out
 
 
 _NOT_RECORDED = frozenset({"continuous", "chunk-rays", "description"})
+
+#: Options recorded only when given: at their defaults they change nothing, and leaving them
+#: out keeps the records (TM-25 headers, sidecars) of earlier jobs byte for byte.
+_RECORDED_WHEN_GIVEN = frozenset({"spectral-units", "ignore-spectra"})
 
 _GROUPS = {
     "scene": SceneSpec,
