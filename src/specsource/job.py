@@ -316,8 +316,15 @@ class Job:
         with self._stage("decode"):
             from specsource.imaging.decode import read_image
 
-            layer = self.config.image.layer if self.spectral else None
-            img = read_image(self._source, frame=self._frame, time_s=self._time_s, layer=layer)
+            opts = self.config.image
+            img = read_image(
+                self._source,
+                frame=self._frame,
+                time_s=self._time_s,
+                layer=opts.layer if self.spectral else None,
+                spectral_units=opts.spectral_units if self.spectral else None,
+                ignore_spectra=opts.ignore_spectra,
+            )
         return img
 
     @property
