@@ -393,4 +393,5 @@ def test_evaluate_chunks_and_rays_agree():
     pix = rng.integers(0, 35, 200)
     ref = np.array([model.evaluate([lv], index=[p])[0, 0] for lv, p in zip(lam, pix, strict=True)])
     np.testing.assert_allclose(model.evaluate_at(lam, pix), ref, rtol=1e-12)
-    assert model.nbytes == 35 * 4 * 8
+    # coefficients and scale (float64), and the float32 copy of the RGB the integrals look up
+    assert model.nbytes == 35 * 4 * 8 + 35 * 3 * 4

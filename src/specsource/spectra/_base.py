@@ -38,14 +38,17 @@ __all__ = [
     "UpsampleReport",
     "begin_request",
     "check_wavelengths",
+    "check_range",
     "native_range",
     "prepare_rgb",
+    "trapezoid_grid",
 ]
 
 #: The two interpretations of RGB (``DESIGN.md`` §5).
 MODES = ("emission", "reflectance")
 
 _BLOCK_ELEMENTS = 1 << 18  # spectral samples evaluated per block
+_CHUNK = 1 << 16  # pixels per block of the per-pixel integrals
 
 
 @dataclass(frozen=True)
@@ -133,6 +136,58 @@ def check_wavelengths(wavelengths_nm: npt.ArrayLike | None) -> np.ndarray:
     return wl
 
 
+def check_range(range_nm: tuple[float, float] | None) -> tuple[float, float]:
+    """Validate a wavelength range for the per-pixel integrals.
+
+    Parameters
+    ----------
+    range_nm : (lo, hi) or None
+        Within 360–830 nm, ``lo < hi``; ``None`` gives 380–780 nm.
+
+    Returns
+    -------
+    (float, float)
+
+    Raises
+    ------
+    OptionError
+        For a range outside the domain, reversed or empty.
+    """
+    if range_nm is None:
+        return 380.0, 780.0
+    lo, hi = (float(v) for v in range_nm)
+    dlo, dhi = WAVELENGTH_DOMAIN_NM
+    if not (np.isfinite(lo) and np.isfinite(hi) and dlo <= lo < hi <= dhi):
+        raise OptionError(
+            "range_nm", f"{range_nm!r}; expected lo < hi within {dlo:g}–{dhi:g} nm"
+        )
+    return lo, hi
+
+
+def trapezoid_grid(range_nm: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """The reference quadrature of the per-pixel integrals: 1 nm trapezoid.
+
+    Parameters
+    ----------
+    range_nm : (lo, hi)
+        Validated range (:func:`check_range`).
+
+    Returns
+    -------
+    grid : (m,) ndarray
+        ``linspace(lo, hi, round(hi − lo) + 1)`` (steps of about 1 nm).
+    weights : (m,) ndarray
+        Trapezoid weights: ``Σ f(grid) · weights = np.trapezoid(f(grid), grid)``.
+    """
+    lo, hi = range_nm
+    grid = np.linspace(lo, hi, max(2, round(hi - lo) + 1))
+    dx = np.diff(grid)
+    w = np.zeros(len(grid))
+    w[:-1] += 0.5 * dx
+    w[1:] += 0.5 * dx
+    return grid, w
+
+
 def prepare_rgb(
     rgb: npt.ArrayLike, mode: str, dtype: npt.DTypeLike | None = None
 ) -> tuple[np.ndarray, tuple[int, ...], np.dtype]:
@@ -150,8 +205,9 @@ def prepare_rgb(
 
     Returns
     -------
-    flat : (n, 3) float64 ndarray
-        The pixels, C order.
+    flat : (n, 3) ndarray
+        The pixels, C order: float32 for float32 input (a view where the input
+        is contiguous), float64 otherwise.
     pixel_shape
         ``rgb.shape[:-1]``.
     dtype
@@ -173,7 +229,20 @@ def prepare_rgb(
     dtype = np.dtype(dtype)
     if dtype not in (np.float32, np.float64):
         raise OptionError("dtype", f"{dtype}; expected float32 or float64")
-    flat = np.asarray(a.reshape(-1, 3), float)
+    from specsource.spectra._kernels import rgb_summary
+
+    # float32 input stays float32 (no float64 copy of an image); the rest is float64
+    flat = np.ascontiguousarray(
+        a.reshape(-1, 3), np.float32 if a.dtype == np.float32 else np.float64
+    )
+    nonfinite, lo, hi = rgb_summary(flat) if flat.size else (False, 0.0, 0.0)
+    if nonfinite or lo < 0 or (mode == "reflectance" and hi > 1.0):
+        _refuse_rgb(flat, mode)
+    return flat, a.shape[:-1], dtype
+
+
+def _refuse_rgb(flat: np.ndarray, mode: str) -> None:
+    """Raise the message for RGB that :func:`prepare_rgb` found invalid."""
     bad = ~np.isfinite(flat)
     if bad.any():
         raise OptionError(
@@ -195,7 +264,6 @@ def prepare_rgb(
             f"{n} pixels have components above 1 (max {flat.max():.6g}) in reflectance "
             "mode; expected [0, 1] (use mode='emission' for HDR values)",
         )
-    return flat, a.shape[:-1], dtype
 
 
 def _flat_index(index: npt.ArrayLike | slice, n: int) -> np.ndarray:
@@ -301,6 +369,10 @@ class SpectralCoefficients(ABC):
     def _base_pairs(self, wavelengths_nm: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """Base spectrum of pixel idx[i] at wavelength[i], (n,)."""
 
+    def _fill_all(self, ctx: Any, sel: slice | np.ndarray, out: np.ndarray) -> bool:
+        """Fill all of ``out`` at once (a compiled kernel); ``False``: use :meth:`_fill` blocks."""
+        return False
+
     def _factor(self, wavelengths_nm: np.ndarray) -> np.ndarray | None:
         if self.illuminant is None:
             return (
@@ -350,6 +422,8 @@ class SpectralCoefficients(ABC):
         f = self._factor(wl)
         ctx = self._prepare(wl, None if f is None else f.astype(self.dtype))
         out = np.empty((count, len(wl)), self.dtype)
+        if self._fill_all(ctx, sel, out):
+            return out.reshape(*out_shape, len(wl))
         # blocks small enough for the cache: every pass of the evaluation stays in it
         block = max(256, _BLOCK_ELEMENTS // max(1, len(wl)))
         for a in range(0, count, block):
@@ -388,6 +462,150 @@ class SpectralCoefficients(ABC):
         if f is not None:
             out *= f.astype(self.dtype)
         return out.reshape(shape)
+
+
+    # ------------------------------------------------------------------
+    # Per-pixel integrals
+    # ------------------------------------------------------------------
+    def _pixels(self, index: npt.ArrayLike | slice | None) -> tuple[np.ndarray, tuple[int, ...]]:
+        """Flat non-negative int64 pixel indices and the output shape."""
+        n = len(self)
+        if index is None:
+            return np.arange(n, dtype=np.int64), self.pixel_shape
+        idx = _flat_index(index, n)
+        shape = idx.shape
+        flat = np.asarray(idx, np.int64).reshape(-1)
+        if flat.size and flat.min() < 0:
+            flat = np.where(flat < 0, flat + n, flat)
+        return flat, shape
+
+    def radiance_weights(self, range_nm: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The reference quadrature of :meth:`integrated_radiance`, factor included.
+
+        Parameters
+        ----------
+        range_nm : (lo, hi), optional
+            Wavelength range (nm); default 380–780.
+
+        Returns
+        -------
+        grid : (m,) ndarray
+            The 1 nm grid (:func:`trapezoid_grid`).
+        weights : (m,) ndarray
+            Trapezoid weights × illuminant × radiance scale: for the base spectrum
+            ``b`` on the grid, ``∫ L dλ = b @ weights``.
+        """
+        grid, w = trapezoid_grid(check_range(range_nm))
+        f = self._factor(grid)
+        return grid, (w if f is None else w * f)
+
+    def xyz_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """The reference quadrature of :meth:`xyz`, factor included.
+
+        Returns
+        -------
+        grid : (N,) ndarray
+            The working space's 1 nm reference grid (360–780 nm).
+        weights : (N, 3) ndarray
+            ``x̄ȳz̄ · 1 nm`` × illuminant × radiance scale: ``XYZ = b @ weights``.
+        """
+        cm = colorimetry(self.colourspace)
+        grid = np.asarray(cm.wavelengths_nm, np.float64)
+        f = self._factor(grid)
+        W = np.asarray(cm.cmfs, np.float64)
+        return grid, (W if f is None else W * f[:, None])
+
+    def integrated_radiance_dense(
+        self, range_nm: tuple[float, float] | None = None, index: npt.ArrayLike | slice | None = None
+    ) -> np.ndarray:
+        """The reference of :meth:`integrated_radiance`: dense 1 nm spectra, trapezoid.
+
+        Parameters
+        ----------
+        range_nm, index
+            As :meth:`integrated_radiance`.
+
+        Returns
+        -------
+        ndarray of float64
+            ``np.trapezoid(max(L, 0), grid)`` per pixel.
+        """
+        lo, hi = check_range(range_nm)
+        idx, shape = self._pixels(index)
+        grid = np.linspace(lo, hi, max(2, round(hi - lo) + 1))
+        out = np.empty(idx.size)
+        step = 8192
+        for a in range(0, idx.size, step):
+            s = np.asarray(self.evaluate(grid, index=idx[a : a + step]), np.float64)
+            out[a : a + step] = np.trapezoid(np.maximum(s, 0.0), grid, axis=1)
+        return out.reshape(shape)
+
+    def xyz_dense(self, index: npt.ArrayLike | slice | None = None) -> np.ndarray:
+        """The reference of :meth:`xyz`: dense spectra on the 1 nm grid times the CMFs.
+
+        Parameters
+        ----------
+        index
+            As :meth:`xyz`.
+
+        Returns
+        -------
+        ndarray of float64
+            ``(*shape, 3)``.
+        """
+        idx, shape = self._pixels(index)
+        cm = colorimetry(self.colourspace)
+        grid = np.asarray(cm.wavelengths_nm, np.float64)
+        cmfs = np.asarray(cm.cmfs, np.float64)
+        out = np.empty((idx.size, 3))
+        step = 8192
+        for a in range(0, idx.size, step):
+            s = np.asarray(self.evaluate(grid, index=idx[a : a + step]), np.float64)
+            out[a : a + step] = s @ cmfs
+        return out.reshape(*shape, 3)
+
+    def integrated_radiance(
+        self, range_nm: tuple[float, float] | None = None, index: npt.ArrayLike | slice | None = None
+    ) -> np.ndarray:
+        """``∫ max(L_p(λ), 0) dλ`` over a range, per pixel, without dense spectra.
+
+        The reference is :meth:`integrated_radiance_dense` (the 1 nm trapezoid
+        of the clipped spectrum); methods compute it from tables or closed forms
+        in O(1) per pixel (see ``docs/spectral.md`` for the error of each).
+
+        Parameters
+        ----------
+        range_nm : (lo, hi), optional
+            Wavelength range in nm within 360–830; default 380–780.
+        index : int array_like or slice, optional
+            Flat pixel indices; default all pixels.
+
+        Returns
+        -------
+        ndarray of float64
+            ``pixel_shape`` or ``index.shape``: W·m⁻²·sr⁻¹ with a white
+            luminance, else relative (white: ``Y = 1``) or, for plain
+            reflectance, nm.
+        """
+        return self.integrated_radiance_dense(range_nm, index)
+
+    def xyz(self, index: npt.ArrayLike | slice | None = None) -> np.ndarray:
+        """``∫ L_p(λ) (x̄, ȳ, z̄)(λ) dλ`` per pixel (1 nm sums over 360–780 nm), unclipped.
+
+        For a reflectance under an illuminant this is the reflected colour
+        (the white reflector has ``Y = 1`` in relative units).
+
+        Parameters
+        ----------
+        index : int array_like or slice, optional
+            Flat pixel indices; default all pixels.
+
+        Returns
+        -------
+        ndarray of float64
+            ``(*shape, 3)``, on the scale of :meth:`evaluate`.
+        """
+        return self.xyz_dense(index)
 
 
 @dataclass(frozen=True, eq=False)
@@ -442,6 +660,114 @@ class BasisCoefficients(SpectralCoefficients):
         for c in np.unique(cl):
             sel = cl == c
             out[sel] = w[sel] @ ctx[c]
+
+    # Per-pixel integrals: the model is linear in its weights, so
+    # ∫ L · g dλ = Σ_k w_k ∫ B_k · E · g dλ with the basis integrals computed once.
+    # With the clip max(L, 0) this is exact where L ≥ 0 everywhere: the spectrum is
+    # the linear interpolant of its samples (constant beyond), so it is non-negative
+    # iff its native samples are (always, for a non-negative basis and weights);
+    # other pixels take the dense reference.
+    def basis_integrals(self, grid_nm: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """``∫ B_ck(λ) · g(λ) dλ`` of every basis spectrum for a quadrature.
+
+        Parameters
+        ----------
+        grid_nm : (m,) ndarray
+            Quadrature nodes (nm).
+        weights : (m,) or (m, J) ndarray
+            Quadrature weights times the integrand's other factors.
+
+        Returns
+        -------
+        (C, K) or (C, K, J) ndarray of float64
+        """
+        P = interpolation_matrix(self.basis_wavelengths_nm, np.asarray(grid_nm, float))
+        B = np.einsum("ckq,mq->ckm", np.asarray(self.basis, np.float64), P)
+        return np.asarray(B @ np.asarray(weights, np.float64))
+
+    def _weighted(self, values: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """``weights[idx] @ values[cluster[idx]]`` in float64, in chunks."""
+        out = np.empty((idx.size, *values.shape[2:]))
+        for a in range(0, idx.size, _CHUNK):
+            sub = idx[a : a + _CHUNK]
+            w = np.asarray(self.weights[sub], np.float64)
+            if self.cluster is None or values.shape[0] == 1:
+                out[a : a + _CHUNK] = w @ values[0]
+                continue
+            cl = self.cluster[sub]
+            o = out[a : a + _CHUNK]
+            for c in np.unique(cl):
+                m = cl == c
+                o[m] = w[m] @ values[c]
+        return out
+
+    def may_be_negative(self, index: npt.ArrayLike | slice | None = None) -> np.ndarray:
+        """Pixels whose spectrum is negative somewhere (where the clip of the integral acts).
+
+        Parameters
+        ----------
+        index
+            Flat pixel indices; default all.
+
+        Returns
+        -------
+        ndarray of bool
+            Flat, one per index.
+        """
+        idx, _ = self._pixels(index)
+        basis_ok = np.all(self.basis >= 0, axis=(1, 2))  # (C,)
+        out = np.empty(idx.size, bool)
+        for a in range(0, idx.size, _CHUNK):
+            sub = idx[a : a + _CHUNK]
+            w = self.weights[sub]
+            neg = np.any(w < 0, axis=1)
+            cl = np.zeros(sub.size, np.intp) if self.cluster is None else self.cluster[sub]
+            check = ~basis_ok[cl] | neg
+            if check.any():
+                ws = np.asarray(w[check], np.float64)
+                native = np.einsum("nk,nkq->nq", ws, self.basis[cl[check]])
+                neg[check] = native.min(axis=1) < 0
+            out[a : a + _CHUNK] = neg
+        return out
+
+    def integrated_radiance(
+        self, range_nm: tuple[float, float] | None = None, index: npt.ArrayLike | slice | None = None
+    ) -> np.ndarray:
+        """``∫ max(L, 0) dλ`` per pixel: basis integrals, exact (see :meth:`may_be_negative`).
+
+        Parameters
+        ----------
+        range_nm, index
+            As :meth:`SpectralCoefficients.integrated_radiance`.
+
+        Returns
+        -------
+        ndarray of float64
+        """
+        idx, shape = self._pixels(index)
+        grid, w = self.radiance_weights(range_nm)
+        out = self._weighted(self.basis_integrals(grid, w), idx)
+        neg = self.may_be_negative(idx)
+        if neg.any():
+            out[neg] = self.integrated_radiance_dense(range_nm, idx[neg])
+        return out.reshape(shape)
+
+    def xyz(self, index: npt.ArrayLike | slice | None = None) -> np.ndarray:
+        """Per-pixel XYZ from the basis spectra's XYZ (exact: linear, no clip).
+
+        Parameters
+        ----------
+        index
+            As :meth:`SpectralCoefficients.xyz`.
+
+        Returns
+        -------
+        ndarray of float64
+            ``(*shape, 3)``.
+        """
+        idx, shape = self._pixels(index)
+        grid, W = self.xyz_weights()
+        return self._weighted(self.basis_integrals(grid, W), idx).reshape(*shape, 3)
 
     def _base_pairs(self, wavelengths_nm: np.ndarray, idx: np.ndarray) -> np.ndarray:
         src = self.basis_wavelengths_nm
