@@ -2,6 +2,8 @@
 
 The hashes were taken before the staged-pipeline refactor (issue 10); a change that alters
 any of them changes what users get for a fixed seed and must say so in docs/changelog.md.
+The spectral hashes changed with the "Real image sizes" work (float32 per-pixel model,
+table-based pixel power): see docs/performance.md, "Upsampling at image rates".
 """
 
 from __future__ import annotations
@@ -76,12 +78,12 @@ GOLDEN: dict[str, str] = {
     "rgb3-tracepro": "f1fab4b5042a37ab5047858154b796466785ebd76c72e6781c3a1a2f3446f8f7",
     "rgb3-zemax": "2a97ba34d783ff851c4d026a25274d26f19b0e3f88105585579d7e812973f577",
     "spectra-exr": "e91eacc187ad4ee0be43f51968e20eb34923dad3e03a4333c32e5de618a46665",
-    "spectral-auto-lighttools": "5c3ef98ddfd07295f2a26793ae5e09cac93943ae9b2f416eefd8caa7d3bc0ea5",
-    "spectral-bands-tm25": "16d11092ef8f96505dc58d06e5be6e997f0066bfa41ba543fd407b34e07b6c73",
-    "spectral-continuous-zemax": "ce31e05d35daa12b15954c536ddc4e7d27414554a516147fe11d233ea992e4a7",
-    "spectral-otsu-rect-zemax": "029dc20f144c30f19cfaa0638c7986ed3291c1575d73da24154c86b929159c5e",
-    "spectral-photometric-tracepro": "e0f4f5e1ec928c1d8bb827bc2cf461731c05bb38118a6f55a4e6773b35a9389c",
-    "spectral-reflectance-npy": "f0ed15caa94f08f12c4b096aa66481ac18a0ed7ba44711e2af4f7f14ff887794",
+    "spectral-auto-lighttools": "2c14622d01c598988c60dc406b9292b9d5fc02f3648777594358ca2e64c5d0a4",
+    "spectral-bands-tm25": "56813030b957561968463c139757ee59cf462a2b61980600f5818b9aee3dfb01",
+    "spectral-continuous-zemax": "05ce2afd5e50d6441a1e96131a0f941f4bdf3e621a409ef8131b5c94734ca7db",
+    "spectral-otsu-rect-zemax": "bd902fdd7157b2b1b3373ad16fe57ae08fbcaaefeeb429402f8a620a11968757",
+    "spectral-photometric-tracepro": "7f4792b1e8483fe3053b2d99df79da2598b4e7007415fe27ea453724042a3f24",
+    "spectral-reflectance-npy": "156d1fb023ff63e19104d67b2e0fa82e6ed5fa33eebabf551e639100ccd7c8ae",
 }
 
 

@@ -50,7 +50,21 @@ class PlanInfo:
 
 
 def _integrated_radiance(model: Any, lit: np.ndarray, range_nm: tuple[float, float]) -> np.ndarray:
-    """``∫ L_p dλ`` over the range for the lit pixels (W·m⁻²·sr⁻¹), 1 nm trapezoid."""
+    """``∫ L_p dλ`` over the range for the lit pixels (W·m⁻²·sr⁻¹).
+
+    The model's own O(1)-per-pixel :meth:`integrated_radiance` where it has one
+    (tables or closed forms, within 1e-4 of the reference; ``docs/spectral.md``),
+    else :func:`_integrated_radiance_dense`.
+    """
+    if hasattr(model, "integrated_radiance"):
+        return np.asarray(model.integrated_radiance(range_nm, index=lit), np.float64)
+    return _integrated_radiance_dense(model, lit, range_nm)
+
+
+def _integrated_radiance_dense(
+    model: Any, lit: np.ndarray, range_nm: tuple[float, float]
+) -> np.ndarray:
+    """The reference: dense 1 nm spectra of every lit pixel, clipped at 0, trapezoid."""
     lo, hi = range_nm
     grid = np.linspace(lo, hi, round(hi - lo) + 1)
     out = np.empty(lit.size)
@@ -89,6 +103,8 @@ def plan_spectral(
     ny, nx = pixels.shape
     model, flat, mask = pixels.model, pixels.rgb, pixels.mask
     lit = np.flatnonzero(mask.reshape(-1) & (flat.max(axis=1) > 0))
+    if lit.size < 2**31:
+        lit = lit.astype(np.int32)  # half the memory of the index of a 4K frame
     area_m2 = scene.pixel_area_mm2(nx, ny) * _MM2_TO_M2
     radiance = _integrated_radiance(model, lit, wavelengths.range_nm)
     rows, cols = np.divmod(lit, nx)
@@ -116,14 +132,19 @@ def plan_spectral(
         cm = colorimetry(pixels.colourspace)
         if pixels.interpretation == "emission":
             # The image's own colour: XYZ = M·rgb, scaled like the spectra (white: Y = Y_w / 683).
-            target_xyz = flat @ np.asarray(cm.rgb_to_xyz).T * float(model.radiance_scale)
+            target_xyz = (
+                np.asarray(flat, np.float64) @ np.asarray(cm.rgb_to_xyz).T
+            ) * float(model.radiance_scale)
         else:
             target_xyz = np.zeros((flat.shape[0], 3))
-            grid = np.asarray(cm.wavelengths_nm, np.float64)
-            for a in range(0, lit.size, 8192):
-                sel = lit[a : a + 8192]
-                s = np.asarray(model.evaluate(grid, index=sel), np.float64)
-                target_xyz[sel] = s @ np.asarray(cm.cmfs, np.float64)  # 1 nm steps
+            if hasattr(model, "xyz"):  # per-node tables or closed forms, O(1) a pixel
+                target_xyz[lit] = model.xyz(index=lit)
+            else:
+                grid = np.asarray(cm.wavelengths_nm, np.float64)
+                for a in range(0, lit.size, 8192):
+                    sel = lit[a : a + 8192]
+                    s = np.asarray(model.evaluate(grid, index=sel), np.float64)
+                    target_xyz[sel] = s @ np.asarray(cm.cmfs, np.float64)  # 1 nm steps
     range_nm = (
         (float(bands.edges_nm[0]), float(bands.edges_nm[-1]))
         if bands is not None

@@ -29,7 +29,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["jakob_lookup", "rgb_summary", "sigmoid_fill", "sigmoid_sums"]
+__all__ = ["jakob_lookup", "rgb_summary", "sigmoid_fill", "sigmoid_node_sums", "sigmoid_sums"]
 
 _jit = numba.njit(cache=True, nogil=True, parallel=True)
 
@@ -102,22 +102,88 @@ def _chroma(r0: float, r1: float, r2: float, size: int):  # pragma: no cover - c
     return i, m, j, u - j, k, w - k
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _corners(
+    r0: float,
+    r1: float,
+    r2: float,
+    S: int,
+    T: int,
+    levels: np.ndarray,
+    use_slice: bool,
+    use_cube: bool,
+    emission_max: float,
+    offs: np.ndarray,
+    wts: np.ndarray,
+):  # pragma: no cover - compiled
+    """Nodes and weights of one non-grey pixel: ``(count, scale, in_cube)``.
+
+    Slice nodes are numbered ``(i·S + j)·S + k``, cube nodes
+    ``((i·T + L)·T + j)·T + k``; the weights are the NumPy lookup's, in its order.
+    """
+    vmax = max(r0, max(r1, r2))
+    if use_slice and (not use_cube or vmax <= emission_max):
+        s = 2.0 * vmax
+        i, m, j, tj, k, tk = _chroma(r0 / s, r1 / s, r2 / s, S)
+        base = (i * S + j) * S + k
+        offs[0] = base
+        wts[0] = (1.0 - tj) * (1.0 - tk)
+        offs[1] = base + S
+        wts[1] = tj * (1.0 - tk)
+        offs[2] = base + 1
+        wts[2] = (1.0 - tj) * tk
+        offs[3] = base + S + 1
+        wts[3] = tj * tk
+        return 4, s, False
+    s = min(vmax / levels[1], 1.0)
+    i, m, j, tj, k, tk = _chroma(r0 / s, r1 / s, r2 / s, T)
+    # np.searchsorted(levels, m, side="right") - 1, clipped to 0..T-2
+    lo = 0
+    hi = T
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if levels[mid] <= m:
+            lo = mid + 1
+        else:
+            hi = mid
+    L = min(max(lo - 1, 0), T - 2)
+    tl = min(max((m - levels[L]) / (levels[L + 1] - levels[L]), 0.0), 1.0)
+    base = ((i * T + L) * T + j) * T + k
+    n = 0
+    for dl in range(2):
+        wl = tl if dl else 1.0 - tl
+        for dj in range(2):
+            wlj = wl * (tj if dj else 1.0 - tj)
+            for dk in range(2):
+                offs[n] = base + (dl * T + dj) * T + dk
+                wts[n] = wlj * (tk if dk else 1.0 - tk)
+                n += 1
+    return 8, s, True
+
+
 @_jit
 def jakob_lookup(
     rgb: np.ndarray,
     index: np.ndarray,
+    slice_coefficients: np.ndarray,
+    cube_coefficients: np.ndarray,
     slice_values: np.ndarray,
     cube_values: np.ndarray,
     levels: np.ndarray,
+    S: int,
+    T: int,
     use_slice: bool,
     use_cube: bool,
     emission_max: float,
     grey_values: np.ndarray,
     values_out: np.ndarray,
     scale_out: np.ndarray,
-    times_scale: bool,
+    integrals: bool,
+    t_exact: np.ndarray,
+    weights_exact: np.ndarray,
+    spread_max: float,
 ) -> None:  # pragma: no cover - compiled
-    """The jakob2019 lookup of pixels ``rgb[index]``: interpolated node values and scale.
+    """The jakob2019 lookup of pixels ``rgb[index]``: coefficients, or tabulated integrals.
 
     Parameters
     ----------
@@ -125,13 +191,16 @@ def jakob_lookup(
         Linear RGB (≥ 0, finite).
     index : (k,) int64 ndarray
         Rows of ``rgb`` to look up; ``index[0] < 0`` means all rows in order.
-    slice_values : (3, S, S, K) float64 ndarray
-        Per-node values of the emission slice (max component 0.5); ignored
-        unless ``use_slice``.
-    cube_values : (3, T, T, T, K) float64 ndarray
-        Per-node values of the 3-D reflectance table; ignored unless ``use_cube``.
+    slice_coefficients, cube_coefficients : (N, 3) float64 ndarray
+        Node coefficients of the emission slice (``N = 3·S²``) and of the 3-D table
+        (``N = 3·T³``), flattened in node order; ignored unless used.
+    slice_values, cube_values : (N, K·4) float64 ndarray
+        ``integrals``: per node the integrals ``I_k`` (K values) then their
+        gradients ``∂I_k/∂c_q`` (K·3 values).  Ignored otherwise.
     levels : (T,) float64 ndarray
         The 3-D table's lightness levels.
+    S, T
+        Nodes per axis of the slice and the 3-D table.
     use_slice, use_cube
         Which tables serve: slice only (emission, or an emission table given for
         reflectance), cube only (``dark="table"``), or both (slice for
@@ -141,75 +210,90 @@ def jakob_lookup(
     grey_values : (K,) float64 ndarray
         The value of greys ``r = g = b`` (coefficients 0; S = ½).
     values_out : (k, K) ndarray
-        Interpolated values (times the scale if ``times_scale``).
+        Coefficients (K = 3), or the integrals times the scale.
     scale_out : (k,) ndarray
         The pixel's scale: ``2·max`` (slice, greys), ``min(max / level₁, 1)``
         (cube), 0 for black.
-    times_scale
-        Multiply the values by the scale (integrals) or not (coefficients).
+    integrals
+        ``False``: interpolate the node coefficients (the lookup).  ``True``: the
+        integral ``I(c*)`` at the interpolated coefficients ``c*``, as
+        ``Σ_i w_i (I_i + ½ ∇I_i · (c* − c_i))`` — the node values corrected half
+        way along their gradients, which cancels the second-order error of plain
+        interpolation (error O(Δc³) instead of O(Δc²)) — times the scale.
+    t_exact : (m,) float64 ndarray
+        ``integrals``: the reference quadrature's normalised wavelengths.
+    weights_exact : (K, m) float64 ndarray
+        Its weights: where the cell's node coefficients differ from ``c*`` by more
+        than ``spread_max`` (steep or dark cells, where the expansion fails) the
+        pixel's integral is that quadrature of ``S(t; c*)``, exact.
+    spread_max
+        The largest ``max_i |c* − c_i|_∞`` served from the nodes.
     """
     n = values_out.shape[0]
     K = values_out.shape[1]
     all_rows = index.shape[0] == 0 or index[0] < 0
-    S = slice_values.shape[1]
-    T = cube_values.shape[1]
     nb = (n + _BLOCK - 1) // _BLOCK
     for b in numba.prange(nb):
+        offs = np.empty(8, np.int64)
+        wts = np.empty(8)
         acc = np.empty(K)
+        cs = np.empty(3)
         for p in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
             row = p if all_rows else index[p]
             r0 = float(rgb[row, 0])
             r1 = float(rgb[row, 1])
             r2 = float(rgb[row, 2])
-            vmax = max(r0, max(r1, r2))
             if r0 == r1 and r1 == r2:
-                s = 2.0 * vmax
+                s = 2.0 * max(r0, max(r1, r2))
                 scale_out[p] = s
                 for q in range(K):
-                    values_out[p, q] = grey_values[q] * s if times_scale else grey_values[q]
+                    values_out[p, q] = grey_values[q] * s if integrals else grey_values[q]
                 continue
-            slice_here = use_slice and (not use_cube or vmax <= emission_max)
-            if slice_here:
-                s = 2.0 * vmax
-                i, m, j, tj, k, tk = _chroma(r0 / s, r1 / s, r2 / s, S)
-                w00 = (1.0 - tj) * (1.0 - tk)
-                w10 = tj * (1.0 - tk)
-                w01 = (1.0 - tj) * tk
-                w11 = tj * tk
+            nc, s, cube = _corners(
+                r0, r1, r2, S, T, levels, use_slice, use_cube, emission_max, offs, wts
+            )
+            coef = cube_coefficients if cube else slice_coefficients
+            for q in range(3):
+                cs[q] = 0.0
+            for c in range(nc):
+                for q in range(3):
+                    cs[q] += wts[c] * coef[offs[c], q]
+            scale_out[p] = s
+            if not integrals:
                 for q in range(K):
-                    acc[q] = (
-                        w00 * slice_values[i, j, k, q]
-                        + w10 * slice_values[i, j + 1, k, q]
-                        + w01 * slice_values[i, j, k + 1, q]
-                        + w11 * slice_values[i, j + 1, k + 1, q]
-                    )
-            else:
-                s = min(vmax / levels[1], 1.0)
-                i, m, j, tj, k, tk = _chroma(r0 / s, r1 / s, r2 / s, T)
-                # np.searchsorted(levels, m, side="right") - 1, clipped to 0..T-2
-                lo = 0
-                hi = T
-                while lo < hi:
-                    mid = (lo + hi) // 2
-                    if levels[mid] <= m:
-                        lo = mid + 1
-                    else:
-                        hi = mid
-                L = min(max(lo - 1, 0), T - 2)
-                tl = min(max((m - levels[L]) / (levels[L + 1] - levels[L]), 0.0), 1.0)
+                    values_out[p, q] = cs[q]
+                continue
+            spread = 0.0
+            for c in range(nc):
+                for q in range(3):
+                    spread = max(spread, abs(cs[q] - coef[offs[c], q]))
+            if spread > spread_max:
                 for q in range(K):
                     acc[q] = 0.0
-                for dl in range(2):
-                    wl = tl if dl else 1.0 - tl
-                    for dj in range(2):
-                        wlj = wl * (tj if dj else 1.0 - tj)
-                        for dk in range(2):
-                            w = wlj * (tk if dk else 1.0 - tk)
-                            for q in range(K):
-                                acc[q] += w * cube_values[i, L + dl, j + dj, k + dk, q]
-            scale_out[p] = s
+                for m in range(t_exact.shape[0]):
+                    tm = t_exact[m]
+                    x = (cs[0] * tm + cs[1]) * tm + cs[2]
+                    v = x / np.sqrt(x * x + 1.0) * 0.5 + 0.5
+                    for q in range(K):
+                        acc[q] += v * weights_exact[q, m]
+                for q in range(K):
+                    values_out[p, q] = acc[q] * s
+                continue
+            vals = cube_values if cube else slice_values
             for q in range(K):
-                values_out[p, q] = acc[q] * s if times_scale else acc[q]
+                acc[q] = 0.0
+            for c in range(nc):
+                o = offs[c]
+                d0 = cs[0] - coef[o, 0]
+                d1 = cs[1] - coef[o, 1]
+                d2 = cs[2] - coef[o, 2]
+                for q in range(K):
+                    g = K + 3 * q
+                    acc[q] += wts[c] * (
+                        vals[o, q] + 0.5 * (vals[o, g] * d0 + vals[o, g + 1] * d1 + vals[o, g + 2] * d2)
+                    )
+            for q in range(K):
+                values_out[p, q] = acc[q] * s
 
 
 @_jit
@@ -317,3 +401,53 @@ def sigmoid_sums(
                 for q in range(M):
                     a += sv[q] * w[q]
                 out[p, k] = a * s
+
+
+@_jit
+def sigmoid_node_sums(
+    coefficients: np.ndarray, t: np.ndarray, weights: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """Per node ``I_k = Σ_m S(t_m; c) W[m, k]`` and ``∂I_k/∂c_q`` (float64).
+
+    Parameters
+    ----------
+    coefficients : (N, 3) float64 ndarray
+    t : (m,) float64 ndarray
+    weights : (m, K) float64 ndarray
+    out : (N, 4·K) float64 ndarray
+        ``I_0..I_{K-1}``, then ``∂I_k/∂(c₀, c₁, c₂)`` for each k
+        (``∂S/∂x = ½ (1 + x²)^{-3/2}``, ``∂x/∂c = (t², t, 1)``).
+    """
+    n = coefficients.shape[0]
+    M = t.shape[0]
+    K = weights.shape[1]
+    wt = np.ascontiguousarray(weights.T)
+    nb = (n + 255) // 256
+    for b in numba.prange(nb):
+        sv = np.empty(M)
+        dv = np.empty(M)
+        for p in range(b * 256, min(n, (b + 1) * 256)):
+            c0 = coefficients[p, 0]
+            c1 = coefficients[p, 1]
+            c2 = coefficients[p, 2]
+            for q in range(M):
+                x = (c0 * t[q] + c1) * t[q] + c2
+                r = 1.0 / np.sqrt(x * x + 1.0)
+                sv[q] = x * r * 0.5 + 0.5
+                dv[q] = 0.5 * r * r * r
+            for k in range(K):
+                w = wt[k]
+                a = 0.0
+                g0 = 0.0
+                g1 = 0.0
+                g2 = 0.0
+                for q in range(M):
+                    a += sv[q] * w[q]
+                    d = dv[q] * w[q]
+                    g2 += d
+                    g1 += d * t[q]
+                    g0 += d * t[q] * t[q]
+                out[p, k] = a
+                out[p, K + 3 * k] = g0
+                out[p, K + 3 * k + 1] = g1
+                out[p, K + 3 * k + 2] = g2

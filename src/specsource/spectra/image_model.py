@@ -23,8 +23,8 @@ class ImageModel:
     model
         The per-pixel spectral model (``evaluate(wavelengths_nm, index=...)``),
         pixels in row-major order.
-    rgb : (H·W, 3) ndarray of float64
-        The linear RGB that was upsampled (zero where the mask is off; clipped to 1 for
+    rgb : (H·W, 3) ndarray of float32
+        The linear RGB that was upsampled (read-only; the jakob2019 model shares it) (zero where the mask is off; clipped to 1 for
         the reflectance interpretation).
     mask : (H, W) ndarray of bool
         Pixels that emit.
@@ -92,7 +92,7 @@ def upsample_image(
     from specsource.spectra.upsampling import upsample_coefficients
 
     mask = np.asarray(mask, bool)
-    flat = np.asarray(rgb, np.float64).reshape(-1, 3).copy()
+    flat = np.array(np.asarray(rgb).reshape(-1, 3), np.float32)  # float32: 12 B a pixel
     flat[~mask.reshape(-1)] = 0.0
     clipped = 0
     kwargs: dict[str, Any] = {}
@@ -101,7 +101,7 @@ def upsample_image(
     if options.interpretation == "reflectance":
         over = flat > 1.0
         clipped = int(np.count_nonzero(over.any(axis=1)))
-        flat = np.minimum(flat, 1.0)
+        np.minimum(flat, 1.0, out=flat)
         kwargs["illuminant"] = options.illuminant or "D65"
     try:
         space = resolve_colourspace(working_space)
@@ -110,6 +110,7 @@ def upsample_image(
             "--working-space",
             f"{working_space!r} has no spectral model; use sRGB, Rec.2020, ACEScg or Display P3",
         ) from None
+    flat.flags.writeable = False  # shared with the model, which looks its integrals up in it
     model = upsample_coefficients(
         flat,
         options.method,

@@ -70,11 +70,12 @@ from specsource.spectra._base import (
     UpsampleMethod,
     UpsampleReport,
     begin_request,
+    check_range,
+    trapezoid_grid,
 )
-from specsource.spectra._base import check_range, trapezoid_grid
 from specsource.spectra._cache import cache_dir, input_key, load_npz, save_npz
-from specsource.spectra._kernels import jakob_lookup, sigmoid_fill, sigmoid_sums
 from specsource.spectra._colorimetry import SPECTRAL_COLOURSPACES, Colorimetry, colorimetry
+from specsource.spectra._kernels import jakob_lookup, sigmoid_fill, sigmoid_node_sums, sigmoid_sums
 from specsource.spectra._sigmoid import (
     LAMBDA_MAX_NM,
     LAMBDA_MIN_NM,
@@ -767,7 +768,10 @@ class SigmoidCoefficients(SpectralCoefficients):
                 for tb in (slice_t, cube_t)
             ]
             sc = np.empty(idx.size)
-            _lookup(self.source, idx, slice_t, cube_t, node[0], node[1], 0.5 * W2.sum(0), out, sc, True)
+            _lookup(
+                self.source, idx, slice_t, cube_t, node[0], node[1], 0.5 * W2.sum(0), out, sc,
+                True, grid, W2,
+            )  # fmt: skip
         else:
             t = normalised_wavelength(grid)
             sigmoid_sums(self.coefficients, self.scale, _index_or_all(idx, len(self)), t, W2, out)
@@ -862,23 +866,26 @@ _NODE_CACHE: dict[tuple[Any, ...], np.ndarray] = {}
 
 
 def _node_integrals(table: Jakob2019Table, grid: np.ndarray, W: np.ndarray, tag: Any) -> np.ndarray:
-    """``Σ_m S(t_m; c_node) W[m, k]`` at every node of a table (cached)."""
+    """Per node of a table: ``Σ_m S(t_m; c_node) W[m, k]`` and its gradient (cached)."""
     key = (table.key, id(table), table.kind, tag, W.shape)
     got = _NODE_CACHE.get(key)
     if got is not None:
         return got
-    c = np.ascontiguousarray(table.coefficients.reshape(-1, 3), np.float64)
-    vals = np.empty((len(c), W.shape[1]))
-    sigmoid_sums(c, np.ones(len(c)), _ALL, normalised_wavelength(grid), W, vals)
-    vals = vals.reshape(*table.coefficients.shape[:-1], W.shape[1])
+    c = _flat_nodes(table)
+    vals = np.empty((len(c), 4 * W.shape[1]))
+    sigmoid_node_sums(c, normalised_wavelength(grid), W, vals)
     if len(_NODE_CACHE) > 32:
         _NODE_CACHE.clear()
     _NODE_CACHE[key] = vals
     return vals
 
 
-_DUMMY_SLICE = np.zeros((3, 2, 2, 1))
-_DUMMY_CUBE = np.zeros((3, 2, 2, 2, 1))
+def _flat_nodes(table: Jakob2019Table) -> np.ndarray:
+    return np.ascontiguousarray(table.coefficients.reshape(-1, 3), np.float64)
+
+
+_DUMMY_NODES = np.zeros((1, 3))
+_DUMMY_VALUES = np.zeros((1, 4))
 _DUMMY_LEVELS = np.array([0.0, 1.0])
 
 
@@ -892,31 +899,39 @@ def _lookup(
     grey_values: np.ndarray,
     out: np.ndarray,
     scale_out: np.ndarray,
-    times_scale: bool,
+    integrals: bool,
+    grid_nm: np.ndarray | None = None,
+    weights: np.ndarray | None = None,
 ) -> None:
     """Run :func:`~specsource.spectra._kernels.jakob_lookup` over the given tables."""
-    K = out.shape[1]
-    sv = _DUMMY_SLICE if slice_values is None else slice_values
-    cv = _DUMMY_CUBE if cube_values is None else cube_values
-    if sv.shape[-1] != K:
-        sv = np.zeros((3, 2, 2, K))
-    if cv.shape[-1] != K:
-        cv = np.zeros((3, 2, 2, 2, K))
-    levels = _DUMMY_LEVELS if cube_table is None else np.ascontiguousarray(cube_table.levels, float)
+    t = _DUMMY_LEVELS if grid_nm is None else normalised_wavelength(grid_nm)
+    W = np.zeros((out.shape[1], len(t))) if weights is None else np.ascontiguousarray(weights.T)
     jakob_lookup(
         rgb,
         _ALL if idx is None else _index_or_all(idx, len(rgb)),
-        np.ascontiguousarray(sv, np.float64),
-        np.ascontiguousarray(cv, np.float64),
-        levels,
+        _DUMMY_NODES if slice_table is None else _flat_nodes(slice_table),
+        _DUMMY_NODES if cube_table is None else _flat_nodes(cube_table),
+        _DUMMY_VALUES if slice_values is None else slice_values,
+        _DUMMY_VALUES if cube_values is None else cube_values,
+        _DUMMY_LEVELS if cube_table is None else np.ascontiguousarray(cube_table.levels, float),
+        2 if slice_table is None else slice_table.size,
+        2 if cube_table is None else cube_table.size,
         slice_table is not None,
         cube_table is not None,
         EMISSION_MAX,
         np.ascontiguousarray(grey_values, np.float64),
         out,
         scale_out,
-        times_scale,
+        integrals,
+        t,
+        W,
+        SPREAD_MAX,
     )
+
+
+#: Cells whose node coefficients differ from the pixel's by more than this (∞-norm)
+#: have their integrals computed exactly (see :func:`~specsource.spectra._kernels.jakob_lookup`).
+SPREAD_MAX = 0.5
 
 
 _DARK_MODES = ("scaled", "table")
@@ -1112,12 +1127,7 @@ def _coefficients(
     coeffs = np.empty((n, 3), dt)
     scale = np.empty(n, dt)
     if n:
-        _lookup(
-            rgb, None, slice_table, cube_table,
-            None if slice_table is None else slice_table.coefficients,
-            None if cube_table is None else cube_table.coefficients,
-            np.zeros(3), coeffs, scale, False,
-        )  # fmt: skip
+        _lookup(rgb, None, slice_table, cube_table, None, None, np.zeros(3), coeffs, scale, False)
     if model is not None and n:
         M = req.colorimetry.rgb_to_xyz
         grey = (rgb[:, 0] == rgb[:, 1]) & (rgb[:, 1] == rgb[:, 2])
