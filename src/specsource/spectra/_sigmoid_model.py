@@ -11,7 +11,7 @@ pair of tables (duck-typed :class:`~specsource.spectra.jakob2019.Jakob2019Table`
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -20,8 +20,9 @@ from specsource.spectra._base import SpectralCoefficients, check_range, trapezoi
 from specsource.spectra._kernels import jakob_lookup, sigmoid_fill, sigmoid_node_sums, sigmoid_sums
 from specsource.spectra._sigmoid import normalised_wavelength, quadratic, sigmoid
 
-if TYPE_CHECKING:
-    from specsource.spectra.jakob2019 import Jakob2019Table
+# The tables are jakob2019.Jakob2019Table (``coefficients``, ``levels``, ``size``, ``key``,
+# ``kind``), typed Any here: jakob2019 imports this module.
+Jakob2019Table = Any
 
 __all__ = ["EMISSION_MAX", "SPREAD_MAX", "SigmoidCoefficients", "run_lookup"]
 
