@@ -1,9 +1,10 @@
 """Byte identity across refactors: fixed-seed outputs of every writing command, as sha256.
 
 The hashes were taken before the staged-pipeline refactor (issue 10) and retaken when ray
-generation became partition-free (counter-based random numbers and a Feistel file order,
-docs/changelog.md); a change that alters any of them changes what users get for a fixed
-seed and must say so in docs/changelog.md.
+generation became partition-free (counter-based random numbers and a Feistel file order) and
+when the per-pixel model became float32 with table-based pixel power (docs/changelog.md); a
+change that alters any of them changes what users get for a fixed seed and must say so in
+docs/changelog.md.
 """
 
 from __future__ import annotations
@@ -78,12 +79,12 @@ GOLDEN: dict[str, str] = {
     "rgb3-tracepro": "e0d0b13731362213f214fd75b2c01eae8d95e2fcc19d8ebd9ea0e069f1f196a2",
     "rgb3-zemax": "dd16dffc3655cffa58bed5cc1f4e46b6ff46f684bb91f999c89f1a4ab8c66bbd",
     "spectra-exr": "e91eacc187ad4ee0be43f51968e20eb34923dad3e03a4333c32e5de618a46665",
-    "spectral-auto-lighttools": "928182dc66a6850560f9531ddd87b651beb9f3f6c3224c1dc92355157c2f6227",
-    "spectral-bands-tm25": "1e89f0eddc79898cfcfe80758c09d367c6ca63b7f6adcf2f8d9d54822e597e3a",
-    "spectral-continuous-zemax": "1aa9ad958f9075e6b36d4e7ce6beb2ca98a2b844f329365528a50bf156153063",
-    "spectral-otsu-rect-zemax": "bacdefe02acaf88339c8a865b9b1f64516769187a56ea37b747ea86866cf2c3d",
-    "spectral-photometric-tracepro": "321460de5833d9b261a47aae98ce614ad125f6cf9be666098fba97e8f9f789eb",
-    "spectral-reflectance-npy": "fa146dc5f5f589f0179887273e5f95419ba8cb94bf361a722cfe2fb7c0c90b47",
+    "spectral-auto-lighttools": "81047f514cade4c92e267be50ff13815bba7c13828563653e7e45db980eca9ff",
+    "spectral-bands-tm25": "4057a963eb1a80a872d2211a3dafa178df8149f7333d8a7cd75104e7079c4b99",
+    "spectral-continuous-zemax": "584c6878c9878dcf84bc929ca8c133ac8b93b72046d756df3d9b6c6ee14b6310",
+    "spectral-otsu-rect-zemax": "c43b4ca00c5a1314d36eee30f7f0ae1b5873f412bc8003cbd353452fdd1c61f5",
+    "spectral-photometric-tracepro": "8c9313e3b48479f357b1929dd3364636bd07c9782bb009b0154236d98d714644",
+    "spectral-reflectance-npy": "01d86937ea7db19c613f39dc978b32bd633e9d5a17f92b8f9151ace9b97f93c9",
 }
 
 

@@ -66,7 +66,6 @@ from specsource.errors import OptionError
 from specsource.spectra._base import (
     MODES,
     Request,
-    SpectralCoefficients,
     UpsampleMethod,
     UpsampleReport,
     begin_request,
@@ -79,13 +78,11 @@ from specsource.spectra._sigmoid import (
     ForwardModel,
     gauss_newton,
     grey_coefficients,
-    normalised_wavelength,
-    quadratic,
-    sigmoid,
     to_dimensional,
     to_dimensionless,
 )
 from specsource.spectra._sigmoid import refine as refine_coefficients
+from specsource.spectra._sigmoid_model import EMISSION_MAX, SigmoidCoefficients, run_lookup
 
 __all__ = [
     "DEFAULT_EMISSION_TABLE_SIZE",
@@ -107,8 +104,6 @@ __all__ = [
 DEFAULT_TABLE_SIZE = 64
 #: Nodes per axis of the 2-D emission table.
 DEFAULT_EMISSION_TABLE_SIZE = 256
-#: Maximum component of the emission slice (pbrt-v4 and Mitsuba 3 use 0.5).
-EMISSION_MAX = 0.5
 
 _KINDS = ("reflectance", "emission")
 _ALGORITHM = "specsource.jakob2019 gauss-newton v1"
@@ -677,50 +672,6 @@ def jakob2019_table(
     return table
 
 
-# --------------------------------------------------------------------------
-# The per-pixel model
-# --------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class SigmoidCoefficients(SpectralCoefficients):
-    """Per-pixel sigmoid coefficients and scale (Jakob & Hanika 2019).
-
-    ``base_p(λ) = scale[p] · S(λ; coefficients[p])``.
-
-    Parameters
-    ----------
-    coefficients : (n, 3) ndarray
-        Dimensionless coefficients (normalised wavelength over 360–780 nm).
-    scale : (n,) ndarray
-        ``2·max(rgb)`` for emission; 1 for reflectance (2v for greys, 0 for
-        black, below 1 for reflectances darker than the table's first level).
-    """
-
-    coefficients: np.ndarray = field(repr=False, kw_only=True)
-    scale: np.ndarray = field(repr=False, kw_only=True)
-
-    @property
-    def nbytes(self) -> int:
-        """Memory held (bytes)."""
-        return int(self.coefficients.nbytes + self.scale.nbytes)
-
-    def _prepare(self, wavelengths_nm: np.ndarray, factor: np.ndarray | None) -> Any:
-        return normalised_wavelength(wavelengths_nm).astype(self.dtype), factor
-
-    def _fill(self, ctx: Any, rows: slice | np.ndarray, out: np.ndarray) -> None:
-        t, factor = ctx
-        c = self.coefficients[rows]
-        sigmoid(quadratic(c[:, 0:1], c[:, 1:2], c[:, 2:3], t, out=out), out=out)
-        out *= self.scale[rows][:, None]
-        if factor is not None:
-            out *= factor
-
-    def _base_pairs(self, wavelengths_nm: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        dt = self.dtype
-        t = normalised_wavelength(wavelengths_nm).astype(dt)
-        c = self.coefficients[idx].astype(dt, copy=False)
-        s = sigmoid(quadratic(c[:, 0], c[:, 1], c[:, 2], t))
-        return (s * self.scale[idx].astype(dt, copy=False)).astype(dt, copy=False)
-
 
 _DARK_MODES = ("scaled", "table")
 
@@ -855,8 +806,21 @@ def upsample_jakob2019(
         float(delta_E_threshold),
         [t for t in (slice_table, cube_table) if t is not None],
     )
+    source = None
+    if not refine:
+        # the integrals re-run the lookup on this RGB: keep the request's array where it is
+        # ours or read-only, a float32 copy of the caller's writeable array otherwise
+        given = np.asarray(rgb)
+        source = req.rgb
+        if np.may_share_memory(source, given) and source.flags.writeable:
+            source = source.astype(np.float32)
     return SigmoidCoefficients.from_request(
-        req, report, coefficients=coeffs.astype(req.dtype), scale=scale.astype(req.dtype)
+        req,
+        report,
+        coefficients=coeffs.astype(req.dtype, copy=False),
+        scale=scale.astype(req.dtype, copy=False),
+        source=source,
+        tables=(slice_table, cube_table),
     )
 
 
@@ -891,38 +855,26 @@ def _coefficients(
     model: ForwardModel | None,
     refine: int,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Coefficients (n, 3) and scales (n,) such that base = scale · S(c)."""
+    """Coefficients (n, 3) and scales (n,) such that base = scale · S(c).
+
+    The lookup is one compiled pass (:func:`~specsource.spectra._kernels.jakob_lookup`)
+    writing the model's dtype directly; refinement works on float64 chunks.
+    """
     rgb = req.rgb
     n = len(rgb)
-    coeffs = np.zeros((n, 3))
-    vmax = rgb.max(-1) if n else np.zeros(0)
-    scale = np.zeros(n)
-    grey = (rgb[:, 0] == rgb[:, 1]) & (rgb[:, 1] == rgb[:, 2])
-    scale[grey] = 2.0 * vmax[grey]  # S = 1/2 times 2v is the flat spectrum v; 0 for black
-    todo = ~grey
-    if slice_table is not None:
-        use_slice = todo if cube_table is None else todo & (vmax <= EMISSION_MAX)
-    else:
-        use_slice = np.zeros(n, bool)
-    use_cube = todo & ~use_slice
-    M = req.colorimetry.rgb_to_xyz
-    for table, sel in ((slice_table, use_slice), (cube_table, use_cube)):
-        idx = np.flatnonzero(sel)
-        if table is None or idx.size == 0:
-            continue
-        if table.kind == "emission":
-            s = 2.0 * vmax[idx]
-        else:  # below the first non-zero level: that level's spectrum, scaled
-            level1 = table.levels[1]
-            s = np.minimum(vmax[idx] / level1, 1.0)
-        scale[idx] = s
+    dt = np.float64 if model is not None else req.dtype
+    coeffs = np.empty((n, 3), dt)
+    scale = np.empty(n, dt)
+    if n:
+        run_lookup(rgb, None, slice_table, cube_table, None, None, np.zeros(3), coeffs, scale, False)
+    if model is not None and n:
+        M = req.colorimetry.rgb_to_xyz
+        grey = (rgb[:, 0] == rgb[:, 1]) & (rgb[:, 1] == rgb[:, 2])
+        idx = np.flatnonzero(~grey)
         for a in range(0, idx.size, _CHUNK):
             sub = idx[a : a + _CHUNK]
-            t = rgb[sub] / scale[sub, None]
-            c = table.lookup(t)
-            if model is not None:
-                c = refine_coefficients(model.lab(t @ M.T), c, model, refine, _C_MAX)
-            coeffs[sub] = c
+            t = np.asarray(rgb[sub], np.float64) / scale[sub, None]
+            coeffs[sub] = refine_coefficients(model.lab(t @ M.T), coeffs[sub], model, refine, _C_MAX)
     return coeffs, scale
 
 
