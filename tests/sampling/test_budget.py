@@ -56,3 +56,32 @@ def test_bad_budgets(kwargs, message):
     with pytest.raises(OptionError) as err:
         allocate_rays(np.array([1.0, 2.0, 0.0]), **kwargs)
     assert str(err.value).startswith(message)
+
+
+def _stable_sort_reference(weights, total):
+    """Hamilton's method with a full stable sort (the former implementation)."""
+    flat = np.asarray(weights, np.float64).reshape(-1)
+    quota = flat / flat.sum() * total
+    base = np.floor(quota).astype(np.int64)
+    left = int(total - base.sum())
+    if left > 0:
+        frac = quota - base
+        frac[flat == 0] = -1.0
+        base[np.argsort(-frac, kind="stable")[:left]] += 1
+    return base
+
+
+@pytest.mark.parametrize("kind", ["random", "ties", "rounded"])
+def test_linear_time_selection_equals_the_stable_sort(kind):
+    rng = np.random.default_rng({"random": 1, "ties": 2, "rounded": 3}[kind])
+    for _ in range(100):
+        n = int(rng.integers(1, 3000))
+        w = {
+            "random": lambda: rng.random(n),
+            "ties": lambda: rng.integers(0, 4, n).astype(float),
+            "rounded": lambda: np.round(rng.random(n), 2),
+        }[kind]()
+        if w.sum() == 0:
+            continue
+        total = int(rng.integers(0, 5 * n))
+        assert np.array_equal(largest_remainder(w, total), _stable_sort_reference(w, total))

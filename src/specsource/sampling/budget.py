@@ -45,10 +45,23 @@ def largest_remainder(weights: np.ndarray, total: int) -> np.ndarray:
     if left > 0:
         frac = quota - base
         frac[flat == 0] = -1.0
-        # Stable sort on -frac: equal remainders go to the earlier position.
-        order = np.argsort(-frac, kind="stable")[:left]
-        base[order] += 1
+        base[_largest(frac, left)] += 1
     return base.reshape(w.shape)
+
+
+def _largest(values: np.ndarray, k: int) -> np.ndarray:
+    """Indices of the ``k`` largest values, equal values taken in index order.
+
+    The same set as the first ``k`` of a stable descending sort, in O(n): a selection finds
+    the ``k``-th largest value ``t``; every value above ``t`` is taken, then the earliest
+    values equal to ``t``.
+    """
+    if k >= values.size:
+        return np.arange(values.size)
+    t = np.partition(values, values.size - k)[values.size - k]
+    above = np.flatnonzero(values > t)
+    ties = np.flatnonzero(values == t)[: k - above.size]
+    return np.concatenate([above, ties])
 
 
 def allocate_rays(
