@@ -131,6 +131,9 @@ class ConvertConfig:
         ``"radiometric"`` (W) or, in spectral mode, ``"photometric"`` (lm).
     description
         Free text written into file headers.
+    allow_empty
+        Write a ray file that holds no ray (``--allow-empty``); otherwise planning zero rays
+        (or writing none) is an error naming the cause.
     """
 
     mode: str = "spectral"
@@ -148,6 +151,7 @@ class ConvertConfig:
     chunk_rays: int = 1 << 18
     units: str = "radiometric"
     description: str = ""
+    allow_empty: bool = False
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -157,6 +161,8 @@ class ConvertConfig:
         c = integer(self.chunk_rays, "--chunk-rays", minimum=1, maximum=MAX_CHUNK_RAYS, what="rays")
         object.__setattr__(self, "chunk_rays", c)
         object.__setattr__(self, "units", choice(self.units, "--units", UNITS))
+        if not isinstance(self.allow_empty, bool):
+            raise OptionError("--allow-empty", f"expected true or false, got {self.allow_empty!r}")
         if self.mode == "rgb3" and self.units != "radiometric":
             raise OptionError(
                 "--units", "rgb3 mode writes radiometric units only (the manual's flux)"
@@ -171,7 +177,8 @@ class ConvertConfig:
         """The options as a JSON/TOML-friendly mapping keyed by option name.
 
         Every option of the job's mode is listed (None where not given), in the order of
-        :data:`OPTIONS`; ``continuous`` and ``chunk-rays`` are implied by other keys and left out.
+        :data:`OPTIONS`; ``continuous`` and ``chunk-rays`` are implied by other keys, and
+        ``description`` and ``allow-empty`` change no ray: they are left out.
         """
         out: dict[str, Any] = {}
         for opt in OPTIONS:
@@ -188,7 +195,7 @@ class ConvertConfig:
         return out
 
 
-_NOT_RECORDED = frozenset({"continuous", "chunk-rays", "description"})
+_NOT_RECORDED = frozenset({"continuous", "chunk-rays", "description", "allow-empty"})
 
 _GROUPS = {
     "scene": SceneSpec,

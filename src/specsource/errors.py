@@ -8,6 +8,7 @@ found and what was expected.  The CLI prints ``str(error)`` and exits with 1
 from __future__ import annotations
 
 __all__ = [
+    "EmptyOutputError",
     "ImageError",
     "OptionError",
     "RayFileError",
@@ -58,6 +59,24 @@ class RayFileError(SpecsourceError):
     def __init__(self, path: object, message: str) -> None:
         self.path = str(path)
         super().__init__(f"{self.path}: {message}")
+
+
+class EmptyOutputError(SpecsourceError):
+    """A conversion would write a ray file holding no ray (``--allow-empty`` writes it).
+
+    Parameters
+    ----------
+    cause
+        ``"black"`` (no lit pixel), ``"budget"`` (the budget or the rgb3 flux options give
+        no ray) or ``"out-of-reach"`` (no power through the target, or fluxes float32
+        cannot hold).
+    message
+        The one-line message naming the cause.
+    """
+
+    def __init__(self, cause: str, message: str) -> None:
+        self.cause = cause
+        super().__init__(message)
 
 
 class SpecsourceWarning(UserWarning):

@@ -14,6 +14,7 @@ no ``.model``: they read the 8-bit code values.
 
 from __future__ import annotations
 
+import os
 import shutil
 import time
 from collections.abc import Callable, Iterator
@@ -285,6 +286,7 @@ class Job:
         self._frame = frame
         self._time_s = time_s
         self._post_notes: list[str] = []
+        self._plan_notes: list[str] = []
         self._post_record: dict[str, Any] = {}
         self._on_stage = on_stage
 
@@ -362,14 +364,20 @@ class Job:
         return region
 
     def _crop_downsample(self, img: Image, lin: LinearImage | None, cfg: ConvertConfig) -> Region:
+        import warnings
+
         import numpy as np
 
+        from specsource.errors import SpecsourceWarning
         from specsource.imaging.region import crop_region, downsample
+        from specsource.planning_checks import geometry_warnings, rgb3_code_values
 
         scene = cfg.scene.resolve(img.width, img.height)
+        for message in geometry_warnings(scene, cfg.target, img.width, img.height):
+            warnings.warn(message, SpecsourceWarning, stacklevel=2)
         crop = cfg.image.crop
         if lin is None:
-            code, alpha = img.code_values_8bit(), img.alpha()
+            code, alpha, self._plan_notes[:] = rgb3_code_values(img, cfg.colour.nan)
             if crop is not None:
                 code, alpha, scene = crop_region(code, alpha, scene, crop)
             region = Region(scene=scene, pixels=code, alpha=alpha)
@@ -421,6 +429,13 @@ class Job:
 
                 allocation: Any = plan_rgb3(region.pixels, region.alpha, cfg.rgb3)
                 self._info = None
+                if not cfg.allow_empty:
+                    from specsource.planning_checks import check_rgb3_plan
+
+                    check_rgb3_plan(
+                        allocation, region.pixels, region.alpha, scene=region.scene,
+                        target=cfg.target, path=str(self.image.path), cropped=cfg.image.crop is not None,
+                    )  # fmt: skip
             else:
                 from specsource.sampling.spectral_plan import plan_spectral
 
@@ -433,6 +448,14 @@ class Job:
                     sampling=cfg.sampling,
                     photometric=cfg.units == "photometric",
                 )
+                if not cfg.allow_empty:
+                    from specsource.planning_checks import check_spectral_plan
+
+                    check_spectral_plan(
+                        allocation.counts, self._info, budget=cfg.budget, scene=region.scene,
+                        target=cfg.target, path=str(self.image.path),
+                        cropped=cfg.image.crop is not None, units=cfg.units,
+                    )  # fmt: skip
         return allocation
 
     # -- what the plan says -----------------------------------------------------------------
@@ -471,7 +494,7 @@ class Job:
     def notes(self) -> list[str]:
         """What the planning (and, after writing, the sampler) decided or had to assume."""
         self.allocation  # noqa: B018
-        notes: list[str] = []
+        notes: list[str] = list(self._plan_notes)
         info = self._info
         if info is not None:
             assert self.linear is not None
@@ -705,6 +728,7 @@ class Job:
         ConvertResult
         """
         from specsource.formats import open_writer
+        from specsource.planning_checks import dropped_rays
 
         start = time.perf_counter()
         output = Path(output)
@@ -733,13 +757,18 @@ class Job:
                 "additional_info": options_record,
             }
 
+        dropped: list[str] = []
+
         def sidecar_record(summary: Any) -> dict[str, Any]:
-            # called by the writer at close; it adds the file's name, size and SHA-256
+            # called by the writer at close; it adds the file's name, size and SHA-256.
+            # Raising here aborts the write: nothing is left under the output's name.
+            note = dropped_rays(self.n_rays, summary.n_rays, output, allow_empty=cfg.allow_empty)
+            dropped[:] = [] if note is None else [note]
             return {
                 "specsource": __version__,
                 "file": output.name,
                 "format": fmt,
-                "created": datetime.now(UTC).isoformat(timespec="seconds"),
+                "created": _created(),
                 "image": {
                     "path": str(img.path),
                     "width": img.width,
@@ -775,6 +804,7 @@ class Job:
                 writer.write(batch)
                 step(len(batch))
         self.timings["write"] = time.perf_counter() - t_write - self.timings.get("generate", 0.0)
+        self._post_notes.extend(dropped)
         summary = writer.summary
         sidecar = summary.sidecar
         return ConvertResult(
@@ -805,6 +835,14 @@ class Job:
             notes=self.notes,
             written=False,
         )
+
+
+def _created() -> str:
+    """The sidecar's ``created`` time: ``SOURCE_DATE_EPOCH`` when set (reproducible files, as
+    the TM-25 header), else now; ISO 8601 in UTC."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+    when = datetime.fromtimestamp(int(epoch), UTC) if epoch.isdigit() else datetime.now(UTC)
+    return when.isoformat(timespec="seconds")
 
 
 def _wavelength_record(per_wavelength: dict[float, int], summary: Any) -> dict[str, Any]:

@@ -299,9 +299,10 @@ OPTIONS: tuple[Option, ...] = (
         help="Linear working space",
     ),
     Option(
-        "nan", "colour", "nan", "str", _SPECTRAL,
+        "nan", "colour", "nan", "str",
         choices=("error", "zero"), default="error", panel=COLOUR_PANEL,
-        help="NaN/Inf pixels",
+        help="NaN/Inf pixels of a float image (both modes): refuse the image, or set them to 0",
+        details="`error` names the file, the count and the first such pixel.",
     ),
     Option(
         "gamut", "colour", "gamut", "str", _SPECTRAL,
@@ -337,12 +338,23 @@ OPTIONS: tuple[Option, ...] = (
     Option(
         "seed", "top", "seed", "number",
         pytype=int, unit="integer ≥ 0", default="drawn from the OS and recorded",
-        help="The job's random seed: the same seed gives a byte-identical file",
+        help="The job's random seed: the same seed, image, options and specsource version give "
+        "a byte-identical ray file, whatever `--chunk-rays` and `SPECSOURCE_THREADS`; "
+        "TM-25 headers also hold the creation time, so pin `SOURCE_DATE_EPOCH` too",
+        details="The sidecar `OUT.json` holds its `created` time (`SOURCE_DATE_EPOCH` when set) "
+        "and the ray file's SHA-256; TM-25 also records the image path as given.",
     ),
     Option(
         "chunk-rays", "top", "chunk_rays", "number",
         pytype=int, unit="rays", default="262144",
         help="Rays generated per chunk; bounds memory, never changes the output",
+    ),
+    Option(
+        "allow-empty", "top", "allow_empty", "bool",
+        pytype=bool,
+        help="Write the ray file even when it would hold no ray (a black image, a budget too "
+        "small, a target out of reach); without it that is an error naming the cause",
+        details="TM-25 readers treat an empty file as fatal.",
     ),
     Option(
         "units", "top", "units", "str",

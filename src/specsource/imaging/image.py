@@ -123,22 +123,33 @@ class Image:
     def code_values_8bit(self) -> np.ndarray:
         """Colour channels as 8-bit code values ``(H, W, 3)`` uint8, as the manual uses them.
 
-        8-bit files are returned as stored.  Other depths are rescaled to 0-255
-        (16-bit: ``round(C / 257)``; float: ``round(255 * clip(v, 0, 1))``) with a
-        :class:`~specsource.errors.SpecsourceWarning`.
+        8-bit files are returned as stored.  Other depths become 0-255 with a
+        :class:`~specsource.errors.SpecsourceWarning` saying how: 16-bit samples are
+        rescaled (``round(C / 257)``), float samples clipped to [0, 1] (the warning counts
+        those outside) and scaled (``round(255 * clip(v, 0, 1))``).  NaN and Inf must be
+        handled before (the ``--nan`` policy); were any left, NaN would become 0 and ±Inf
+        1 or 0.
         """
         rgb = self.colour_channels()
         if rgb.dtype == np.uint8:
             return np.ascontiguousarray(rgb)
+        if rgb.dtype == np.uint16:
+            warnings.warn(
+                f"{self.path}: {self.bit_depth}-bit integer samples rescaled to 8-bit code "
+                "values 0-255 for rgb3 mode",
+                SpecsourceWarning,
+                stacklevel=2,
+            )
+            return ((rgb.astype(np.uint32) * 2 + 257) // 514).astype(np.uint8)
+        v = np.nan_to_num(rgb.astype(np.float64), nan=0.0, posinf=1.0, neginf=0.0)
+        outside = int(np.count_nonzero((v < 0.0) | (v > 1.0)))
+        clipped = f" ({outside} of {v.size} outside it)" if outside else ""
         warnings.warn(
-            f"{self.path}: {self.bit_depth}-bit {'float' if self.is_float else 'integer'} "
-            "samples rescaled to 8-bit code values 0-255 for rgb3 mode",
+            f"{self.path}: {self.bit_depth}-bit float samples clipped to [0, 1]{clipped} and "
+            "scaled to 8-bit code values 0-255 for rgb3 mode",
             SpecsourceWarning,
             stacklevel=2,
         )
-        if rgb.dtype == np.uint16:
-            return ((rgb.astype(np.uint32) * 2 + 257) // 514).astype(np.uint8)
-        v = np.nan_to_num(rgb.astype(np.float64), nan=0.0, posinf=1.0, neginf=0.0)
         return np.rint(np.clip(v, 0.0, 1.0) * 255.0).astype(np.uint8)
 
 
