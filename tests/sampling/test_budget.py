@@ -76,11 +76,12 @@ def test_linear_time_selection_equals_the_stable_sort(kind):
     rng = np.random.default_rng({"random": 1, "ties": 2, "rounded": 3}[kind])
     for _ in range(100):
         n = int(rng.integers(1, 3000))
-        w = {
-            "random": lambda: rng.random(n),
-            "ties": lambda: rng.integers(0, 4, n).astype(float),
-            "rounded": lambda: np.round(rng.random(n), 2),
-        }[kind]()
+        if kind == "random":
+            w = rng.random(n)
+        elif kind == "ties":  # many equal remainders and zeros
+            w = rng.integers(0, 4, n).astype(float)
+        else:
+            w = np.round(rng.random(n), 2)
         if w.sum() == 0:
             continue
         total = int(rng.integers(0, 5 * n))
