@@ -86,5 +86,8 @@ def test_tables_per_range_give_the_bytes_of_whole_image_tables(bands, monkeypatc
     job = specsource.plan(EXAMPLE, **options)
     assert not job._generator._cache
     assert _bytes(job.rays()) == whole
+    monkeypatch.setattr(spectral, "RANGE_TABLE_RAYS", 333)  # a range's tables in steps
+    job = specsource.plan(EXAMPLE, **options)
+    assert _bytes(job.rays()) == whole
     if bands:
         assert job.allocation.match == cached.allocation.match

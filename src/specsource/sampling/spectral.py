@@ -88,6 +88,9 @@ MAX_CORRECTION = 0.5
 TABLE_BUDGET_BYTES = 256 << 20
 #: Pixels per table-building step (bounds its temporaries).
 TABLE_BLOCK = 4096
+#: Without whole-image tables: most rays whose pixels' tables are built at once (bounds the
+#: memory of a range to about this many pixels × the table width).
+RANGE_TABLE_RAYS = 1 << 15
 #: Band mode: most tries of the rejection sampler (reaching it is a vanishing event).
 MAX_TRIES = 10_000
 #: Stratified dimensions: pixel a, b; aperture u1, u2; wavelength.
@@ -298,6 +301,17 @@ class SpectralGenerator:
         """File positions ``start:stop`` (the same rays whatever else is generated)."""
         if not 0 <= start <= stop <= self.n_rays:
             raise ValueError(f"rays {start}:{stop} outside 0:{self.n_rays}")
+        if not self._cache and stop - start > RANGE_TABLE_RAYS:
+            # Tables per range: build them for a bounded number of rays at a time (the rays
+            # of a range do not depend on how it is split).
+            parts = [
+                self._rays(a, min(stop, a + RANGE_TABLE_RAYS))
+                for a in range(start, stop, RANGE_TABLE_RAYS)
+            ]
+            return RayBatch.concatenate(parts)
+        return self._rays(start, stop)
+
+    def _rays(self, start: int, stop: int) -> RayBatch:
         m = stop - start
         gen = np.empty(m, np.uint64)
         pix = np.empty(m, np.int64)

@@ -22,6 +22,8 @@ from specsource.spectra.image_model import ImageModel
 __all__ = ["PlanInfo", "plan_spectral"]
 
 _MM2_TO_M2 = 1e-6
+#: Pixels whose projected solid angle is computed at once (a few MB of temporaries).
+_PSA_BLOCK = 1 << 18
 
 
 @dataclass(frozen=True)
@@ -106,13 +108,14 @@ def plan_spectral(
     if lit.size < 2**31:
         lit = lit.astype(np.int32)  # half the memory of the index of a 4K frame
     area_m2 = scene.pixel_area_mm2(nx, ny) * _MM2_TO_M2
-    radiance = _integrated_radiance(model, lit, wavelengths.range_nm)
-    rows, cols = np.divmod(lit, nx)
-    half = np.full(lit.size, 0.5)
-    centres = scene.pixel_points_mm(nx, ny, rows, cols, half, half)
-    psa = projected_solid_angle(centres, scene, target)
     power = np.zeros(ny * nx)
-    power[lit] = radiance * area_m2 * psa
+    power[lit] = _integrated_radiance(model, lit, wavelengths.range_nm) * area_m2
+    for a in range(0, lit.size, _PSA_BLOCK):  # pixel centres in blocks: bounded temporaries
+        part = lit[a : a + _PSA_BLOCK]
+        rows, cols = np.divmod(part, nx)
+        half = np.full(part.size, 0.5)
+        centres = scene.pixel_points_mm(nx, ny, rows, cols, half, half)
+        power[part] *= projected_solid_angle(centres, scene, target)
     counts = allocate_rays(
         power.reshape(ny, nx),
         rays=budget.rays,
