@@ -328,6 +328,12 @@ class Job:
         return img
 
     @property
+    def measured(self) -> bool:
+        """True when the rays carry the file's measured spectra (a spectral image in
+        spectral mode, ``--ignore-spectra`` not given): no linearisation, no upsampling."""
+        return self.spectral and self.image.spectral is not None
+
+    @property
     def frame(self) -> int:
         """The frame converted."""
         return int(self.image.frame)
@@ -339,7 +345,7 @@ class Job:
         A file is decoded with the config's layer; an image given decoded is linearised
         with it (its other layers and parts stay in :attr:`image`).
         """
-        if not self.spectral:
+        if not self.spectral or self.measured:
             return None
         img = self.image
         with self._stage("linearise"):
@@ -375,7 +381,18 @@ class Job:
 
         scene = cfg.scene.resolve(img.width, img.height)
         crop = cfg.image.crop
-        if lin is None:
+        if self.measured:  # the cube is read by the model stage, strip by strip
+            from specsource.imaging.region import crop_scene
+            from specsource.spectra.measured import measured_scene_window
+
+            if crop is not None:
+                scene = crop_scene(scene, img.width, img.height, crop)
+            (_, _, w, h), rows, cols = measured_scene_window(
+                img.width, img.height, crop, cfg.image.downsample
+            )
+            scene = crop_scene(scene, *(crop[2:] if crop else (img.width, img.height)), (0, 0, w, h))
+            region = Region(scene=scene, pixels=np.zeros((rows, cols, 0), np.float32))
+        elif lin is None:
             code, alpha = img.code_values_8bit(), img.alpha()
             if crop is not None:
                 code, alpha, scene = crop_region(code, alpha, scene, crop)
@@ -402,6 +419,8 @@ class Job:
         """The pixels' spectra (stage 3, :mod:`specsource.spectra`); None in rgb3."""
         if not self.spectral:
             return None
+        if self.measured:
+            return self._measured_model()
         lin, region = self.linear, self.region
         assert lin is not None and region.mask is not None
         with self._stage("upsample"):
@@ -413,6 +432,29 @@ class Job:
                 working_space=lin.working_space,
                 white_luminance_cd_m2=lin.white_luminance_cd_m2,
                 options=self.config.upsampling,
+            )
+        return model
+
+    def _measured_model(self) -> ImageModel:
+        """The file's measured spectra as the model (:mod:`specsource.spectra.measured`)."""
+        cube, cfg = self.image.spectral, self.config
+        self.region  # noqa: B018 - the crop and downsample checks first
+        assert cube is not None
+        with self._stage("upsample"):
+            from specsource.spectra.measured import measured_image
+
+            c, u = cfg.colour, cfg.upsampling
+            model = measured_image(
+                cube,
+                crop=cfg.image.crop,
+                downsample=cfg.image.downsample,
+                nan=c.nan,
+                gamut=c.gamut,
+                exposure_ev=c.exposure,
+                white_luminance_cd_m2=c.white_luminance,
+                interpretation=u.interpretation,
+                illuminant=u.illuminant,
+                colourspace=c.working_space,
             )
         return model
 
@@ -481,8 +523,11 @@ class Job:
         notes: list[str] = []
         info = self._info
         if info is not None:
-            assert self.linear is not None
-            notes.extend(self.linear.warnings)
+            if self.linear is not None:
+                notes.extend(self.linear.warnings)
+            if self.model is not None:
+                notes.extend(self.model.notes)
+            notes.extend(info.notes)
             if info.auto is not None:
                 notes.append(info.auto.describe())
             if info.clipped_reflectance:
@@ -497,7 +542,7 @@ class Job:
         """The mode's part of the sidecar record (``spectral`` and ``colour``; empty in rgb3)."""
         self.allocation  # noqa: B018
         info, lin = self._info, self.linear
-        if info is None or lin is None:
+        if info is None or (lin is None and not self.measured):
             return {}
         p = self.allocation
         spectral = {
@@ -505,13 +550,16 @@ class Job:
             "band_edges_nm": None if p.bands is None else p.bands.edges_nm.tolist(),
             "continuous": p.bands is None,
             "range_nm": list(p.range_nm),
-            "method": self.config.upsampling.method,
+            "method": "measured" if self.measured else self.config.upsampling.method,
             "auto": None if info.auto is None else info.auto.as_dict(),
             "expected_power_W": info.power_W,
             "lit_pixels": info.lit_pixels,
             "upsample": info.upsample,
             **self._post_record,
         }
+        if lin is None:  # measured spectra: no colour stage; "upsample" records the file's spectra
+            assert self.model is not None and self.model.measured is not None
+            return {"spectral": spectral | {"measured": self.model.measured}}
         colour = {
             "detection": lin.detection.as_dict(),
             "working_space": lin.working_space,

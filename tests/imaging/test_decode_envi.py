@@ -181,7 +181,7 @@ def test_layer_and_ignore_spectra_refused(tmp_path, envi):
         f"--ignore-spectra: {hdr} is an ENVI cube: it has no RGB channels to fall back on"
     )
     img = read_image(hdr)
-    with pytest.raises(ImageError, match="spectral input is not yet converted to rays"):
+    with pytest.raises(ImageError, match="the file holds spectra only"):
         linearise(img)
 
 

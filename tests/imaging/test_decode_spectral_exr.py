@@ -73,8 +73,9 @@ def test_reflective_and_spectral_only(tmp_path, write_fichet):
     assert cube is not None and (cube.component, cube.quantity) == ("T", "reflectance")
     assert cube.units == "reflectance" and cube.scale == 1.0
     msg = (
-        f"{path}: spectral input is not yet converted to rays (T: 5 wavelengths 400-800 nm "
-        "(step 100 nm), reflectance) and the file has no RGB channels to convert instead"
+        f"{path}: the file holds spectra only (T: 5 wavelengths 400-800 nm (step 100 nm), "
+        "reflectance) and no RGB channels, which rgb3 mode and the RGB stages need; convert "
+        "it in spectral mode, which uses the spectra"
     )
     with pytest.raises(ImageError) as exc:
         linearise(img)

@@ -160,15 +160,15 @@ class Image:
 def spectral_only_error(image: Image) -> ImageError:
     """The error for a spectral image without RGB channels given to an RGB stage.
 
-    Measured spectra are not converted to rays yet: a spectral file converts through its
-    RGB preview, and one without a preview cannot be converted.
+    Spectral mode converts the measured spectra themselves (no RGB is read); rgb3 mode,
+    linearisation and the other RGB stages need R, G, B channels, which such a file lacks.
     """
     cube = image.spectral
     what = cube.describe() if cube is not None else "spectral data"
     return ImageError(
         image.path,
-        f"spectral input is not yet converted to rays ({what}) and the file has no RGB "
-        "channels to convert instead",
+        f"the file holds spectra only ({what}) and no RGB channels, which rgb3 mode and "
+        "the RGB stages need; convert it in spectral mode, which uses the spectra",
     )
 
 

@@ -120,6 +120,10 @@ def choose_bands(
     idx = _sample_pixels(p, max_pixels)
     lo_nm, hi_nm = float(range_nm[0]), float(range_nm[1])
     grid = np.arange(np.floor(lo_nm), np.ceil(hi_nm) + 0.5, 1.0)
+    knots = getattr(model, "native_wavelengths_nm", None)
+    if knots is not None:  # measured spectra: their own samples too (a narrow line stays)
+        grid = np.union1d(grid, np.asarray(knots, np.float64))
+        grid = grid[(grid >= 360.0) & (grid <= 830.0)]
     spectra = np.maximum(np.asarray(model.evaluate(grid, index=idx), np.float64), 0.0)  # type: ignore[attr-defined]
     if idx.size == 0 or not np.any(spectra):
         bands = uniform_bands(1, (lo_nm, hi_nm))

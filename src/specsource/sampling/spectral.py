@@ -139,10 +139,16 @@ class SpectralPlan:
 
     @property
     def grid_nm(self) -> np.ndarray:
-        """The 1 nm table grid over the range."""
+        """The 1 nm table grid over the range, with the model's own knots where it has
+        them (measured spectra: the file's wavelengths, so that no narrow line is lost)."""
         lo, hi = self.range_nm
         n = round((hi - lo) / GRID_STEP_NM)
-        return np.linspace(lo, hi, n + 1)
+        grid = np.linspace(lo, hi, n + 1)
+        knots = getattr(self.model, "native_wavelengths_nm", None)
+        if knots is None:
+            return grid
+        k = np.asarray(knots, np.float64)
+        return np.union1d(grid, k[(k > lo) & (k < hi)])
 
 
 def mean_projected_solid_angle(scene: Scene, target: Target, nx: int, ny: int, pixels: np.ndarray) -> np.ndarray:

@@ -39,7 +39,10 @@ class PlanInfo:
     auto
         What ``--bands auto`` chose, if asked.
     upsample
-        The upsampling report (gamut, unreachable colours).
+        The upsampling report (gamut, unreachable colours); for measured spectra, the
+        record of the file's spectra.
+    notes
+        What the planning decided (a wavelength range cut to the file's...).
     """
 
     power_W: float
@@ -47,6 +50,7 @@ class PlanInfo:
     clipped_reflectance: int = 0
     auto: AutoBands | None = None
     upsample: dict[str, Any] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
 
 def _integrated_radiance(model: Any, lit: np.ndarray, range_nm: tuple[float, float]) -> np.ndarray:
@@ -102,7 +106,13 @@ def plan_spectral(
 
     ny, nx = pixels.shape
     model, flat, mask = pixels.model, pixels.rgb, pixels.mask
-    lit = np.flatnonzero(mask.reshape(-1) & (flat.max(axis=1) > 0))
+    measured = pixels.measured is not None
+    notes: list[str] = []
+    if measured:  # the file's spectra: lit where they carry power; the range within the file's
+        lit = np.flatnonzero(mask.reshape(-1))
+        wavelengths = _measured_range(wavelengths, model.range_nm, notes)
+    else:
+        lit = np.flatnonzero(mask.reshape(-1) & (flat.max(axis=1) > 0))
     if lit.size < 2**31:
         lit = lit.astype(np.int32)  # half the memory of the index of a 4K frame
     area_m2 = scene.pixel_area_mm2(nx, ny) * _MM2_TO_M2
@@ -130,13 +140,13 @@ def plan_spectral(
     target_xyz = None
     if bands is not None:
         cm = colorimetry(pixels.colourspace)
-        if pixels.interpretation == "emission":
+        if pixels.interpretation == "emission" and not measured:
             # The image's own colour: XYZ = M·rgb, scaled like the spectra (white: Y = Y_w / 683).
             target_xyz = (
                 np.asarray(flat, np.float64) @ np.asarray(cm.rgb_to_xyz).T
             ) * float(model.radiance_scale)
         else:
-            target_xyz = np.zeros((flat.shape[0], 3))
+            target_xyz = np.zeros((nx * ny, 3))
             if hasattr(model, "xyz"):  # per-node tables or closed forms, O(1) a pixel
                 target_xyz[lit] = model.xyz(index=lit)
             else:
@@ -166,5 +176,29 @@ def plan_spectral(
         clipped_reflectance=pixels.clipped_reflectance,
         auto=auto,
         upsample=pixels.report,
+        notes=tuple(notes),
     )
     return plan, info
+
+
+def _measured_range(
+    wavelengths: WavelengthOptions, file_nm: tuple[float, float], notes: list[str]
+) -> WavelengthOptions:
+    """``--wavelength-range`` ∩ the file's range (a note when it is cut, an error when empty)."""
+    from dataclasses import replace
+
+    from specsource.errors import OptionError
+
+    lo, hi = wavelengths.range_nm
+    a, b = max(lo, file_nm[0]), min(hi, file_nm[1])
+    if not b > a:
+        raise OptionError(
+            "--wavelength-range",
+            f"{lo:g}-{hi:g} nm does not overlap the spectral image's {file_nm[0]:g}-{file_nm[1]:g} nm",
+        )
+    if (a, b) != (lo, hi):
+        notes.append(
+            f"--wavelength-range {lo:g}-{hi:g} nm cut to {a:g}-{b:g} nm, the spectral image's "
+            "range (its spectra are not known outside it)"
+        )
+    return replace(wavelengths, range_nm=(a, b))

@@ -34,6 +34,12 @@ class ImageModel:
         ``"emission"`` or ``"reflectance"``.
     clipped_reflectance
         Reflectance interpretation: pixels with a component above 1 (clipped).
+    measured
+        For measured spectra (:func:`specsource.spectra.measured.measured_image`): the
+        sidecar's record of the file's spectra (grid, units, policies); None when upsampled.
+        ``rgb`` is then empty: the spectra are the file's.
+    notes
+        What the stage decided or had to assume, one line each.
     """
 
     model: Any
@@ -42,6 +48,8 @@ class ImageModel:
     colourspace: str
     interpretation: str
     clipped_reflectance: int = 0
+    measured: dict[str, Any] | None = None
+    notes: tuple[str, ...] = ()
 
     @property
     def shape(self) -> tuple[int, int]:
