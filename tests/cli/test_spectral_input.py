@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +24,12 @@ WL = np.array([380.0, 420, 460, 500, 540, 549, 550, 551, 560, 580, 600, 610, 620
 H, W = 4, 6
 
 
-def _write(path: Path, layers: dict[str, tuple[np.ndarray, np.ndarray]], rgb: np.ndarray | None = None, **attrs: object) -> Path:
+def _write(
+    path: Path,
+    layers: dict[str, tuple[np.ndarray, np.ndarray]],
+    rgb: np.ndarray | None = None,
+    **attrs: object,
+) -> Path:
     """A Fichet 2021 spectral EXR (channels ``<layer>.<λ,comma>nm``), values ``(H, W, K)``."""
     import OpenImageIO as oiio
 
@@ -63,7 +69,9 @@ def scene_exr(tmp_path: Path) -> Path:
     return _write(tmp_path / "scene.exr", {"S0": (WL, _scene_values())})
 
 
-def _closed_form_power(job: specsource.job.Job, values: np.ndarray, wl: np.ndarray, factor: float = 1.0) -> np.ndarray:
+def _closed_form_power(
+    job: specsource.job.Job, values: np.ndarray, wl: np.ndarray, factor: float = 1.0
+) -> np.ndarray:
     """Per-pixel ``∫L dλ · A_p · F_p`` from the file's radiance (trapezoid over its samples)."""
     sc = job.scene
     ny, nx = values.shape[:2]
@@ -92,7 +100,12 @@ def test_measured_path_skips_linearise_and_upsample(scene_exr, tmp_path):
     record = json.loads(sidecar_path(tmp_path / "r.npy").read_text())
     m = record["spectral"]["measured"]
     assert record["spectral"]["method"] == "measured"
-    assert (m["count"], m["range_nm"], m["step_nm"], m["uneven"]) == (16, [380.0, 780.0], None, True)
+    assert (m["count"], m["range_nm"], m["step_nm"], m["uneven"]) == (
+        16,
+        [380.0, 780.0],
+        None,
+        True,
+    )
     assert m["units"] == "W.m^-2.sr^-1" and m["quantity"] == "radiance"
 
 
@@ -110,7 +123,9 @@ def test_continuous_wavelengths_follow_each_region_spectrum(scene_exr, tmp_path)
         spec = vals[:, cols].reshape(-1, WL.size).astype(np.float64)
         weights = _closed_form_power(job, vals, WL).reshape(H, W)[:, cols].reshape(-1)
         shape = (spec / np.trapezoid(spec, WL, axis=1)[:, None] * weights[:, None]).sum(axis=0)
-        expect = np.array([hat_product_integrals(WL, WL, shape, (a, b)).sum() for a, b in zip(edges[:-1], edges[1:])])
+        expect = np.array(
+            [hat_product_integrals(WL, WL, shape, (a, b)).sum() for a, b in pairwise(edges)]
+        )
         expect *= flux.sum() / expect.sum()
         live = var > 0
         chi2 = float((((got - expect) ** 2)[live] / var[live]).sum())
@@ -135,10 +150,16 @@ def test_bands_integrate_the_file_spectrum_exactly(scene_exr, tmp_path):
     # what the generator integrates: the spectra on its grid (1 nm ∪ the file's samples)
     grid = p.grid_nm
     assert set(WL[(WL > grid[0]) & (WL < grid[-1])]) <= set(grid)
-    got = np.asarray(model.evaluate(grid, index=np.arange(H * W)), np.float64) @ p.bands.integration_matrix(grid).T
+    got = (
+        np.asarray(model.evaluate(grid, index=np.arange(H * W)), np.float64)
+        @ p.bands.integration_matrix(grid).T
+    )
     vals = _scene_values().reshape(-1, WL.size).astype(np.float64)
     e = p.bands.edges_nm
-    band = np.stack([vals @ hat_product_integrals(WL, WL, np.ones(WL.size), (a, b)) for a, b in zip(e[:-1], e[1:])], axis=1)
+    band = np.stack(
+        [vals @ hat_product_integrals(WL, WL, np.ones(WL.size), (a, b)) for a, b in pairwise(e)],
+        axis=1,
+    )
     np.testing.assert_allclose(got, band, rtol=1e-5, atol=1e-12)
     rays = _rays(job, tmp_path)
     power = _closed_form_power(job, _scene_values(), WL)
@@ -177,7 +198,7 @@ def test_wavelength_range_cut_and_refused(scene_exr):
 
 
 def test_white_luminance_refused_exposure_applies(scene_exr):
-    with pytest.raises(OptionError, match="--white-luminance: .* states its spectral radiance"):
+    with pytest.raises(OptionError, match=r"--white-luminance: .* states its spectral radiance"):
         specsource.plan(scene_exr, rays=1000, white_luminance=200)
     base = specsource.plan(scene_exr, rays=1000, seed=1).expected_flux
     job = specsource.plan(scene_exr, rays=1000, exposure=1.5, seed=1)
@@ -204,7 +225,9 @@ def test_nan_and_negative_policy(tmp_path):
     fixed[2, 4, 5] = 0
     assert job.expected_flux == pytest.approx(_closed_form_power(job, fixed, WL).sum(), rel=1e-6)
     for gamut in ("error", "keep"):
-        with pytest.raises(ImageError, match="1 pixel holds negative spectral radiance .*row 2, column 4"):
+        with pytest.raises(
+            ImageError, match=r"1 pixel holds negative spectral radiance .*row 2, column 4"
+        ):
             specsource.plan(path, rays=1000, nan="zero", gamut=gamut)
 
 
@@ -230,16 +253,25 @@ def test_reflectance_cube_is_reflectance_times_illuminant(tmp_path):
     rays = _rays(job, tmp_path)
     # every ray's flux density follows R(λ)·E(λ): flux-weighted histogram against it
     fine = np.linspace(380, 780, 4001)
-    spec = np.stack([np.interp(fine, WL, refl[r, c]) for r in range(H) for c in range(W)]) * illuminant_spd("D65", fine)
+    spec = np.stack(
+        [np.interp(fine, WL, refl[r, c]) for r in range(H) for c in range(W)]
+    ) * illuminant_spd("D65", fine)
     spec *= 100.0 / K_M_LM_PER_W
-    power = _closed_form_power(job, np.ones((H, W, 2), np.float32), np.array([0.0, 1.0]))  # A·F per pixel
+    power = _closed_form_power(
+        job, np.ones((H, W, 2), np.float32), np.array([0.0, 1.0])
+    )  # A·F per pixel
     total = (np.trapezoid(spec, fine, axis=1) * power).sum()
     assert job.expected_flux == pytest.approx(total, rel=1e-4)
     assert float(rays.flux.sum()) == pytest.approx(total, rel=5e-3)
     edges = np.linspace(380, 780, 21)
     got, _ = np.histogram(rays.wavelength_nm, edges, weights=rays.flux)
     dens = (spec * power[:, None]).sum(axis=0)
-    expect = np.array([np.trapezoid(dens[(fine >= a) & (fine <= b)], fine[(fine >= a) & (fine <= b)]) for a, b in zip(edges[:-1], edges[1:])])
+    expect = np.array(
+        [
+            np.trapezoid(dens[(fine >= a) & (fine <= b)], fine[(fine >= a) & (fine <= b)])
+            for a, b in pairwise(edges)
+        ]
+    )
     np.testing.assert_allclose(got / got.sum(), expect / expect.sum(), atol=3e-3)
     # the illuminant is an option; a radiance cube refuses the reflectance interpretation
     a = specsource.plan(path, rays=1000, interpretation="reflectance", illuminant="A", seed=1)
@@ -247,7 +279,7 @@ def test_reflectance_cube_is_reflectance_times_illuminant(tmp_path):
 
 
 def test_radiance_cube_refuses_reflectance_interpretation(scene_exr):
-    with pytest.raises(OptionError, match="--interpretation: .* holds spectral radiance"):
+    with pytest.raises(OptionError, match=r"--interpretation: .* holds spectral radiance"):
         specsource.plan(scene_exr, rays=1000, interpretation="reflectance")
 
 
@@ -256,7 +288,7 @@ def test_rgb_preview_still_available_and_rgb3_error(tmp_path, scene_exr):
     both = _write(tmp_path / "both.exr", {"S0": (WL, _scene_values())}, rgb=rgb)
     job = specsource.plan(both, rays=1000, ignore_spectra=True, seed=1)
     assert not job.measured and job.linear is not None
-    with pytest.raises(ImageError, match="holds spectra only .* which rgb3 mode"):
+    with pytest.raises(ImageError, match=r"holds spectra only .* which rgb3 mode"):
         specsource.plan(scene_exr, mode="rgb3")
 
 
@@ -264,15 +296,27 @@ def test_convert_cli(cli, scene_exr, tmp_path):
     out = tmp_path / "c.npy"
     res = cli("convert", scene_exr, "-o", out, "--rays", "5000", "--seed", "1")
     assert res.code == 0, res.err + res.out
-    assert out.exists() and json.loads(sidecar_path(out).read_text())["spectral"]["measured"]["count"] == 16
+    assert (
+        out.exists()
+        and json.loads(sidecar_path(out).read_text())["spectral"]["measured"]["count"] == 16
+    )
 
 
 def test_envi_cube(tmp_path):
     envi = pytest.importorskip("spectral.io.envi")
     vals = _scene_values()
     hdr = tmp_path / "c.hdr"
-    envi.save_image(str(hdr), vals, dtype=np.float32, interleave="bil", metadata={
-        "wavelength": [float(w) for w in WL], "wavelength units": "nm", "data units": "uW/(cm2 sr nm)"})
+    envi.save_image(
+        str(hdr),
+        vals,
+        dtype=np.float32,
+        interleave="bil",
+        metadata={
+            "wavelength": [float(w) for w in WL],
+            "wavelength units": "nm",
+            "data units": "uW/(cm2 sr nm)",
+        },
+    )
     job = specsource.plan(hdr, rays=20000, seed=1)
     rays = _rays(job, tmp_path)
     power = _closed_form_power(job, vals, WL, factor=0.01)
@@ -303,7 +347,9 @@ def test_colour_science_ohta1997_colorchecker(tmp_path):
 
     fine = np.linspace(wl[0], wl[-1], 3001)
     e = illuminant_spd("D65", fine) * 100.0 / K_M_LM_PER_W
-    af = _closed_form_power(job, np.ones((cube.height, cube.width, 2), np.float32), np.array([0.0, 1.0]))
+    af = _closed_form_power(
+        job, np.ones((cube.height, cube.width, 2), np.float32), np.array([0.0, 1.0])
+    )
     for p in range(refl.shape[0]):
         r, c = divmod(p, cube.width)
         sel = (rays.row == r) & (rays.col == c)
@@ -322,3 +368,29 @@ def test_colour_science_d65_emissive(tmp_path):
     assert job.model.model.range_nm == (300.0, 780.0) and job.allocation.range_nm == (380.0, 780.0)
     rays = _rays(job, tmp_path, "d65.npy")
     assert float(rays.flux.sum()) == pytest.approx(job.expected_flux, rel=1e-2)
+
+
+def test_spectra_pixel_measured_beside_upsampled(cli, scene_exr, tmp_path):
+    """``spectra --pixel`` on a spectral image: the measured spectrum and each method's
+    spectrum of its RGB (the same XYZ, but no line and no notch)."""
+    from specsource.report.spectra import pixel_spectra
+
+    res = pixel_spectra(
+        scene_exr, [(1, 1), (4, 2)], methods=["jakob2019", "smits1999"], step_nm=1.0
+    )
+    wl = np.array(res["wavelengths_nm"])
+    line, notch = res["pixels"]
+    m = np.array(line["measured"])
+    assert m[wl == 550][0] == pytest.approx(0.5, rel=1e-6) and m[wl == 548][0] == pytest.approx(
+        0.002, rel=1e-5
+    )
+    for name in ("jakob2019", "smits1999"):
+        up = np.array(line["spectra"][name])
+        assert up.max() < 0.2 * m.max()  # smooth: the line is spread over the spectrum
+        dip = np.array(notch["spectra"][name])
+        assert dip[wl == 600][0] > 10 * np.array(notch["measured"])[wl == 600][0]
+    assert np.allclose(np.array(line["rgb"]) >= 0, True)  # the RGB the methods were given
+    png = tmp_path / "p.png"
+    out = cli("spectra", scene_exr, "--pixel", "1,1", "--pixel", "4,2", "-o", png)
+    assert out.code == 0, out.err + out.out
+    assert png.stat().st_size > 0

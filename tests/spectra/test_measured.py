@@ -17,13 +17,17 @@ from specsource.spectra.measured import (
 UNEVEN = np.array([380.0, 400.0, 433.0, 500.0, 549.5, 550.0, 550.5, 600.0, 701.0, 780.0])
 
 
-def _model(values: np.ndarray, wl: np.ndarray, *, budget: int = 1 << 30, **kw: object) -> MeasuredSpectra:
+def _model(
+    values: np.ndarray, wl: np.ndarray, *, budget: int = 1 << 30, **kw: object
+) -> MeasuredSpectra:
     n, k = values.shape
     store = _Store(n, k, budget)
     for a in range(0, n, 3):  # written in pieces, as the strips come
         store.append(values[a : a + 3])
     store.close_writing()
-    return MeasuredSpectra(wavelengths_nm=wl, pixel_shape=(1, n), store=store, report=MeasuredReport({}), **kw)  # type: ignore[arg-type]
+    return MeasuredSpectra(
+        wavelengths_nm=wl, pixel_shape=(1, n), store=store, report=MeasuredReport({}), **kw
+    )  # type: ignore[arg-type]
 
 
 def _values(n: int = 7, seed: int = 0) -> np.ndarray:
@@ -68,10 +72,14 @@ def test_integrals_exact_on_an_uneven_grid(budget):
     # a part range, against a fine dense reference (edges inside sample intervals)
     fine = np.linspace(420.0, 650.3, 230301)
     ref = np.trapezoid(_dense(m, fine, np.arange(7)), fine, axis=1)
-    np.testing.assert_allclose(m.integrated_radiance((420.0, 650.3), index=np.arange(7)), ref, rtol=1e-5)
+    np.testing.assert_allclose(
+        m.integrated_radiance((420.0, 650.3), index=np.arange(7)), ref, rtol=1e-5
+    )
     # XYZ: CMFs integrated against the hats, against the fine reference
     fine = np.linspace(380.0, 780.0, 400 * 50 + 1)
-    ref_xyz = np.trapezoid(_dense(m, fine, np.arange(7))[:, :, None] * cmfs_at(fine)[None], fine, axis=1)
+    ref_xyz = np.trapezoid(
+        _dense(m, fine, np.arange(7))[:, :, None] * cmfs_at(fine)[None], fine, axis=1
+    )
     np.testing.assert_allclose(m.xyz(index=np.arange(7)), ref_xyz, rtol=2e-5)
 
 
@@ -104,5 +112,7 @@ def test_reflectance_times_illuminant():
     expect = np.interp(lam, UNEVEN, v[2]) * illuminant_spd("A", lam) * scale
     np.testing.assert_allclose(m.evaluate_at(lam, [2, 2, 2]), expect, rtol=1e-6)
     # a perfect white reflector has Y = Y_w / 683 (luminance 100 cd/m²)
-    white = _model(np.ones((1, UNEVEN.size), np.float32), UNEVEN, radiance_scale=scale, illuminant="D65")
+    white = _model(
+        np.ones((1, UNEVEN.size), np.float32), UNEVEN, radiance_scale=scale, illuminant="D65"
+    )
     assert white.xyz(index=[0])[0, 1] * K_M_LM_PER_W == pytest.approx(100.0, rel=2e-3)

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from specsource.errors import OptionError
 from specsource.report._options import given_options, group_options
+from specsource.spectra._colorimetry import K_M_LM_PER_W
 
 if TYPE_CHECKING:
     from specsource.config import ConvertConfig
@@ -367,8 +368,19 @@ def _spectra(
     wl = request.wavelengths_nm
     up = request.config.upsampling
     job = Job(image, request.config, frame=frame, time_s=time_s)
+    if job.measured and request.exr is None:
+        return _measured_spectra(job, image, request)
     img, lin = job.image, job.linear
-    assert lin is not None  # spectral mode
+    if lin is None:  # a spectral image: --exr re-writes the RGB the methods see
+        from specsource.imaging.image import spectral_only_error
+
+        if img.channels < 3:
+            raise spectral_only_error(img)
+        job = Job(
+            img, replace(request.config, image=replace(request.config.image, ignore_spectra=True))
+        )
+        img, lin = job.image, job.linear
+        assert lin is not None
     label = str(img.path) if image is img else str(image)
     rgb = np.where(np.asarray(lin.mask)[..., None], np.asarray(lin.rgb, np.float64), 0.0)
     notes = list(lin.warnings)
@@ -480,5 +492,133 @@ def _spectra(
         "upsampling": reports,
         "plot": None if request.plot is None else str(request.plot),
         "exr": exr_info,
+        "warnings": notes,
+    }
+
+
+def _measured_spectra(job: Any, image: str | Path | Image, request: _Request) -> dict[str, Any]:
+    """A spectral image: each pixel's measured spectrum beside what every method makes of
+    its RGB (the working-space RGB of the measured spectrum's XYZ, gamut clipped)."""
+    from specsource.spectra import upsample_coefficients
+    from specsource.spectra._colorimetry import colorimetry
+    from specsource.spectra.measured import MeasuredSpectra, _Store
+
+    img, cfg = job.image, request.config
+    cube = img.spectral
+    names, picked, space, wl = (
+        request.names,
+        request.picked,
+        request.colourspace,
+        request.wavelengths_nm,
+    )
+    label = str(image) if isinstance(image, (str, Path)) else str(img.path)
+    h, w = cube.height, cube.width
+    for x, y in picked:
+        if not (0 <= x < w and 0 <= y < h):
+            raise OptionError(
+                "--pixel",
+                f"{x},{y} is outside the {w}×{h} image of {label} (x 0..{w - 1}, y 0..{h - 1})",
+            )
+    reflectance = cube.quantity == "reflectance"
+    ill = (cfg.upsampling.illuminant or "D65") if reflectance else None
+    mode = "reflectance" if reflectance else "emission"
+    raw = np.array([cube.read_rows(y, y + 1)[0, x] for x, y in picked], np.float32).reshape(
+        -1, cube.n_wavelengths
+    )
+    notes = list(cube.notes)
+    bad = ~np.isfinite(raw) | (raw < 0)
+    if bad.any():
+        notes.append(
+            f"{int(bad.any(axis=1).sum())} pixels hold NaN/Inf or negative values; set to 0 here"
+        )
+        raw = np.where(bad, np.float32(0.0), raw)
+    gain = 1.0 if reflectance else 2.0**cfg.colour.exposure
+    store = _Store(len(raw), cube.n_wavelengths, 1 << 30)
+    store.append(raw)
+    store.close_writing()
+    model = MeasuredSpectra(
+        wavelengths_nm=cube.wavelengths_nm, pixel_shape=(1, len(raw)), store=store,
+        radiance_scale=gain, illuminant=ill, colourspace=space,
+    )  # fmt: skip
+    cm = colorimetry(space)
+    xyz = model.xyz(index=np.arange(len(raw))) if len(raw) else np.zeros((0, 3))
+    rgb = xyz @ np.linalg.inv(np.asarray(cm.rgb_to_xyz, np.float64)).T
+    out_of_gamut = int(np.count_nonzero((rgb < 0).any(axis=1)))
+    if out_of_gamut:
+        notes.append(
+            f"{out_of_gamut} pixels' measured colour lies outside {space}: negative RGB clipped to 0 "
+            "before upsampling (what an RGB file of the scene holds)"
+        )
+    rgb = np.maximum(rgb, 0.0)
+    if reflectance:
+        rgb = np.minimum(rgb, 1.0)
+    measured = (
+        MeasuredSpectra(
+            wavelengths_nm=cube.wavelengths_nm, pixel_shape=(1, len(raw)), store=store,
+            radiance_scale=gain, illuminant=None, colourspace=space,
+        ).evaluate(wl, index=np.arange(len(raw))).astype(np.float64)
+        if len(raw) else np.zeros((0, wl.size))
+    )  # fmt: skip
+    # emission: RGB 1.0 = 683 cd/m² makes the methods' radiance scale 1, so their XYZ is the file's
+    opts: dict[str, Any] = {} if reflectance else {"white_luminance_cd_m2": K_M_LM_PER_W}
+    values: dict[str, NDArray[np.float64]] = {}
+    reports: dict[str, Any] = {}
+    for n in names:
+        m = upsample_coefficients(
+            rgb if len(rgb) else np.zeros((1, 3)), n, colourspace=space, mode=mode, **opts
+        )
+        if picked:
+            values[n] = np.asarray(m.evaluate(wl), np.float64)
+            reports[n] = m.report.as_dict()
+    if request.plot is not None:
+        from specsource.spectra import plot_pixel_spectra
+
+        reference: dict[str, tuple[Any, ...]] = {
+            f"measured {x},{y}": (wl, measured[i]) for i, (x, y) in enumerate(picked)
+        }
+        plot_pixel_spectra(
+            rgb.reshape(1, -1, 3),
+            [(i, 0) for i in range(len(picked))],
+            request.plot,
+            methods=names,
+            colourspace=space,
+            mode=mode,
+            wavelengths_nm=wl,
+            method_options={n: dict(opts) for n in names},
+            reference=reference,
+            ylabel="reflectance" if reflectance else "spectral radiance, W/(m²·sr·nm)",
+            title=f"measured vs {', '.join(names)} of its RGB ({space})",
+        )
+    return {
+        "image": label,
+        "width": w,
+        "height": h,
+        "frame": img.frame,
+        "colourspace": None,
+        "rule": "measured spectra",
+        "working_space": space,
+        "white_luminance_cd_m2": None if reflectance else K_M_LM_PER_W,
+        "exposure_ev": cfg.colour.exposure,
+        "interpretation": mode,
+        "illuminant": ill,
+        "methods": names,
+        "refine": cfg.upsampling.refine,
+        "units": UNITS,
+        "wavelengths_nm": wl.tolist(),
+        "measured": {"quantity": cube.quantity, "grid": cube.describe(), "units": cube.units},
+        "pixels": [
+            {
+                "x": x,
+                "y": y,
+                "rgb": rgb[i].tolist(),
+                "xyz": xyz[i].tolist(),
+                "measured": measured[i].tolist(),
+                "spectra": {n: values[n][i].tolist() for n in names},
+            }
+            for i, (x, y) in enumerate(picked)
+        ],
+        "upsampling": reports,
+        "plot": None if request.plot is None else str(request.plot),
+        "exr": None,
         "warnings": notes,
     }
