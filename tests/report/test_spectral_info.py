@@ -91,7 +91,7 @@ def test_spectral_key_of_a_mixed_file(mixed_exr):
     }
     assert s["wavelengths_nm"] == [400.0, 450.0, 500.0, 550.0, 600.0, 650.0, 700.0]
     assert info["warnings"][0] == (
-        "measured spectra are not converted to rays yet: convert uses the RGB channels"
+        "convert uses the measured spectra (--ignore-spectra converts the RGB channels)"
     )
     t = image_info(mixed_exr, layer="T")["spectral"]
     assert (t["component"], t["quantity"], t["value_max"]) == ("T", "reflectance", 0.5)
@@ -125,8 +125,7 @@ def test_spectral_only_file_has_no_linear_facts(tmp_path):
     assert all(info[k] is None for k in INFO_KEYS[6:] if k != "working_space")
     assert info["spectral"]["uneven"] is True and info["spectral"]["step_nm"] is None
     assert info["warnings"][-1] == (
-        "measured spectra are not converted to rays yet, and the file has no RGB channels "
-        "to convert"
+        "convert uses the measured spectra; the file has no RGB channels"
     )
 
 

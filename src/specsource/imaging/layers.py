@@ -116,8 +116,8 @@ def select_layer(image: Image, layer: str | None = None) -> Image:
         multi-part file is not in the image: choose those when decoding
         (:func:`~specsource.imaging.decode.read_image` ``layer=``).
     ImageError
-        A spectral image without colour channels (measured spectra are not converted to
-        rays yet), unless ``layer`` chooses its spectral layer.
+        A spectral image without colour channels (RGB stages need them; spectral mode
+        converts the spectra instead), unless ``layer`` chooses its spectral layer.
     """
     cube = image.spectral
     if cube is not None and layer is not None and str(layer) in cube.components:

@@ -53,7 +53,7 @@ INFO_KEYS = (
 IMAGE_OPTIONS = ("layer", "spectral-units", "ignore-spectra", *group_options("colour"))
 
 #: The note of a spectral image while measured spectra are not converted to rays.
-NOT_CONVERTED = "measured spectra are not converted to rays yet"
+CONVERTED = "convert uses the measured spectra"
 
 
 def image_info(
@@ -143,13 +143,14 @@ def image_info(
     if layer is not None:  # that layer of the decoded file, linearised
         job = Job(img, build_config(given | {"layer": layer}))
     has_colour = img.spectral is None or any(i != img.alpha_index for i in range(img.channels))
-    lin = job.linear if has_colour else None
+    # the RGB channels' facts: a spectral image's job converts its spectra (no .linear)
+    lin = Job(replace(img, spectral=None), job.config).linear if has_colour else None
     notes = list(img.spectral.notes) if img.spectral is not None else []
     if img.spectral is not None:
         notes.append(
-            f"{NOT_CONVERTED}: convert uses the RGB channels"
+            f"{CONVERTED} (--ignore-spectra converts the RGB channels)"
             if has_colour
-            else f"{NOT_CONVERTED}, and the file has no RGB channels to convert"
+            else f"{CONVERTED}; the file has no RGB channels"
         )
     if "specsource:spectral_ignored" in img.metadata:
         notes.append(str(img.metadata["specsource:spectral_ignored"]))
