@@ -653,14 +653,23 @@ class Job:
         inexact = sum(m.unmatched for m in p.match)
         worst = max((m.max_relative_error for m in p.match), default=0.0)
         self._post_record.update(inexact_pixels=inexact, max_relative_xyz_error=worst)
-        self._post_notes[:] = [n for n in self._post_notes if not n.endswith("use fewer --bands")]
+        self._post_notes[:] = [n for n in self._post_notes if "not colour-exact weights" not in n]
         if inexact:
             assert self._info is not None
-            self._post_notes.append(
-                f"{inexact} of {self._info.lit_pixels} pixels had too few rays for the "
-                f"{p.bands.n} bands their colour needs and keep unbiased but not colour-exact "
-                "weights; raise --rays-per-pixel or use fewer --bands"
-            )
+            n, lit = p.bands.n, self._info.lit_pixels
+            if n == 1:
+                note = (
+                    f"{inexact} of {lit} pixels keep unbiased but not colour-exact weights: one "
+                    "band cannot carry a colour; use --bands 3 or more"
+                )
+            else:
+                note = (
+                    f"{inexact} of {lit} pixels had too few rays for the {n} bands their colour "
+                    "needs and keep unbiased but not colour-exact weights; give every lit pixel "
+                    "at least N rays with --min-rays-per-pixel N, raise --rays-per-pixel or "
+                    f"--rays, or use {'more' if n <= 3 else 'fewer'} --bands"
+                )
+            self._post_notes.append(note)
 
     # -- writing ----------------------------------------------------------------------------
 

@@ -70,7 +70,8 @@ class StageProgress:
     """One line per stage of a job on a rich display: planning stages, then generate+write.
 
     A planning stage shows a spinner and its elapsed time, then a tick; the generate+write
-    line a bar over its known total (twice the ray count), from the start.
+    line a bar over its known total (twice the ray count: generate and write) from the
+    start, counted in rays.
 
     Parameters
     ----------
@@ -94,7 +95,8 @@ class StageProgress:
         self.start(stage, total)
         task = self._tasks[stage]
         finished = done >= total
-        count = f"{done:,}/{total:,}" if stage == "write" else ""
+        # The write stage's units are generate + write (twice the ray count): show rays.
+        count = f"{done // 2:,}/{total // 2:,} rays" if stage == "write" else ""
         self._bar.update(task, completed=max(done, 0), total=max(total, 1), count=count)
         if finished:
             self._bar.stop_task(task)

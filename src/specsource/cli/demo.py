@@ -58,7 +58,8 @@ def demo_command(
         run_convert(
             image,
             output_dir / "TestBitmapSpectral31Bands.tm25ray",
-            wizard | {"bands": 31, "rays-per-pixel": 150},
+            # A floor of one ray per band keeps the darkest patches colour-exact too.
+            wizard | {"bands": 31, "rays-per-pixel": 150, "min-rays-per-pixel": 31},
         )
     first_path = cast("ConvertResult", first).path
     print(
