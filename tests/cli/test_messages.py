@@ -79,3 +79,55 @@ def test_write_progress_counts_rays_not_work_units(n_rays):
     progress("write", 2 * n_rays, 2 * n_rays)
     assert updates[0]["count"] == "3,512,625/7,025,250 rays"
     assert updates[-1]["count"] == "7,025,250/7,025,250 rays"
+
+
+def test_render_summarises_many_deviation_lines():
+    from specsource.cli.render import deviation_lines
+
+    three = {"464": 49.78, "549": 48.56, "611": 48.02}
+    assert deviation_lines(three) == [f"deviation   {k} nm: {v:.4f} deg" for k, v in three.items()]
+    eighty = {f"{380 + 5 * k + 2.5:g}": 51.0 - 0.04 * k for k in range(80)}
+    lines = deviation_lines(eighty)
+    assert len(lines) == 5
+    assert lines[0] == "deviation   382.5 nm: 51.0000 deg"
+    assert lines[-1] == "deviation   777.5 nm: 47.8400 deg"
+    assert "76 more bands, 47.8400 to 51.0000 deg" in lines[2]
+
+
+def test_render_help_lists_every_readable_format(cli):
+    r = cli("render", "--help")
+    assert r.code == 0
+    for suffix in (".txt", ".sdf", ".dat", ".tm25ray", ".ray", ".npy"):
+        assert suffix in r.out
+
+
+def test_study_without_optiland_refuses_before_writing(cli, tmp_path, monkeypatch):
+    import specsource.preview.systems as systems
+
+    monkeypatch.setattr(systems, "optiland_available", lambda: False)
+    out = tmp_path / "study"
+    r = cli("study", "dispersion", "--slit", "-o", out)
+    assert r.code == 1
+    lines = [line for line in r.err.splitlines() if line.strip()]
+    assert len(lines) == 1 and "pip install 'specsource[verify]'" in lines[0]
+    assert not out.exists()
+    r = cli("study", "dispersion", "--slit", "-o", out, "--systems", "ideal-chromatic", "--filter", "bogus")
+    assert r.code == 2 and "--filter" in r.err
+    assert not out.exists()
+
+
+def test_study_pictures_of_one_system_share_one_scale(tmp_path):
+    from specsource.preview.studies import dispersion_study, slit_sources
+
+    made = slit_sources(tmp_path, rays_per_pixel=20, variants=("rgb3", "continuous"))
+    report = dispersion_study(list(made.values()), tmp_path, labels=list(made), systems=("ideal-chromatic",))
+    grid = report["grids"]["ideal-chromatic"]
+    assert grid["grid"] == "shared"
+    import OpenImageIO as oiio
+
+    shapes = set()
+    for name in made:
+        png = report["sources"][name]["ideal-chromatic"]["png"]
+        spec = oiio.ImageInput.open(png).spec()
+        shapes.add((spec.width, spec.height))
+    assert shapes == {tuple(grid["pixels"])}

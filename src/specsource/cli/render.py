@@ -19,6 +19,7 @@ __all__ = [
     "register",
     "render_command",
     "run_render",
+    "deviation_lines",
     "sidecar_notes",
     "study_dispersion_command",
 ]
@@ -57,11 +58,28 @@ def default_png_path(rayfile: Path, system: str) -> Path:
     return rayfile.with_name(f"{rayfile.stem}-{tag}.png")
 
 
+def deviation_lines(deviation: dict[str, float], most: int = 8) -> list[str]:
+    """``deviation   WL nm: DEG deg`` per band; past ``most`` bands the first and last two.
+
+    A continuous source has up to 80 bins: the lines in between say how many were left out
+    (``--json`` has them all).
+    """
+    lines = [f"deviation   {wl} nm: {dev:.4f} deg" for wl, dev in deviation.items()]
+    if len(lines) <= most:
+        return lines
+    devs = list(deviation.values())
+    middle = (
+        f"deviation   ... {len(lines) - 4} more bands, {min(devs):.4f} to {max(devs):.4f} deg "
+        "in all (--json lists every band)"
+    )
+    return [*lines[:2], middle, *lines[-2:]]
+
+
 def render_command(
     rayfile: Annotated[
         Path,
         typer.Argument(
-            help="Ray file (.txt, .sdf, .dat, .npy); its JSON sidecar (<name>.json) gives the geometry."
+            help="Ray file (TracePro .txt, Zemax .sdf/.dat, TM-25 .tm25ray, LightTools .ray, .npy); its JSON sidecar (<name>.json) gives the geometry."
         ),
     ],
     system: Annotated[
@@ -235,8 +253,8 @@ def run_render(
         print(
             f"image plane {w:.4g} x {h:.4g} mm, {g.nx} x {g.ny} pixels ({g.kind} grid), exposure {written.exposure_ev:+.2f} EV"
         )
-        for wl, dev in result.deviation_by_band().items():
-            print(f"deviation   {wl} nm: {dev:.4f} deg")
+        for line in deviation_lines(result.deviation_by_band()):
+            print(line)
         print(
             f"wrote {written.png}" + (f" and {written.exr}" if written.exr else ""), file=sys.stdout
         )
@@ -299,10 +317,20 @@ def study_dispersion_command(
     """Dispersion study: each source through a prism and a singlet, quantified."""
     from specsource.cli._common import print_json
     from specsource.errors import OptionError
-    from specsource.preview.studies import dispersion_study, format_study, slit_sources
+    from specsource.preview.studies import (
+        check_study_systems,
+        dispersion_study,
+        format_study,
+        parse_filter,
+        slit_sources,
+    )
 
     files = list(rayfiles or [])
     labels = list(label) if label else None
+    system_names = tuple(s.strip() for s in systems.split(",") if s.strip())
+    # Everything that can be refused is refused before --slit writes its sources.
+    check_study_systems(system_names)
+    spec = parse_filter(filter_spec) if filter_spec is not None else None
     if slit:
         if files:
             raise OptionError("--slit", "makes its own sources; give no ray files with it")
@@ -315,9 +343,9 @@ def study_dispersion_command(
             files,
             output_dir,
             labels=labels,
-            systems=tuple(s.strip() for s in systems.split(",") if s.strip()),
+            systems=system_names,
             focus_wavelength_nm=focus_wavelength,
-            filter_spec=filter_spec,
+            filter_spec=spec,
             reference=reference,
         )
     if json_output:

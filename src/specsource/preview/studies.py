@@ -39,8 +39,11 @@ from specsource.rays import RayBatch
 __all__ = [
     "SOURCE_VARIANTS",
     "FilterSpec",
+    "STUDY_SYSTEMS",
+    "check_study_systems",
     "chromatic_focal_shift",
     "dispersion_study",
+    "shared_grid",
     "filtered",
     "format_study",
     "parse_filter",
@@ -317,6 +320,56 @@ def _filter_metrics(
 
 # --------------------------------------------------------------------------- the study
 
+#: Systems of the dispersion study; the real ones (prism, singlet) need optiland.
+STUDY_SYSTEMS = ("prism", "singlet", "ideal-chromatic")
+
+
+def check_study_systems(systems: Sequence[str]) -> None:
+    """Refuse unknown systems, and real ones without optiland, before anything is written.
+
+    Raises
+    ------
+    OptionError
+        A name not in :data:`STUDY_SYSTEMS`.
+    MissingDependencyError
+        ``prism`` or ``singlet`` without optiland (the ``verify`` extra).
+    """
+    from specsource.preview.systems import (
+        _INSTALL_HINT,
+        OPTILAND_VERSION,
+        MissingDependencyError,
+        optiland_available,
+    )
+
+    unknown = [s for s in systems if s not in STUDY_SYSTEMS]
+    if unknown:
+        raise OptionError("--systems", f"expected prism, singlet or ideal-chromatic, got {unknown}")
+    real = [s for s in systems if s != "ideal-chromatic"]
+    if real and not optiland_available():
+        raise MissingDependencyError(
+            f"--systems {','.join(real)}: needs optiland {OPTILAND_VERSION}, which is not "
+            f"installed; install it with: {_INSTALL_HINT} (or use --systems ideal-chromatic)"
+        )
+
+
+def shared_grid(grids: Sequence[Any], size_px: int = 512) -> Any:
+    """One square-pixel grid covering every grid of ``grids``, ``size_px`` on its long side.
+
+    The pictures of one system then share one scale: a source whose light spreads over 3 mm
+    fills a third of the height that one spreading over 9 mm does.
+    """
+    from specsource.preview.renderer import ImageGrid
+
+    x0 = min(g.x_min_mm for g in grids)
+    x1 = max(g.x_min_mm + g.size_mm[0] for g in grids)
+    y1 = max(g.y_max_mm for g in grids)
+    y0 = min(g.y_max_mm - g.size_mm[1] for g in grids)
+    pitch = max(x1 - x0, y1 - y0) / size_px
+    nx = max(1, math.ceil((x1 - x0) / pitch - 1e-9))
+    ny = max(1, math.ceil((y1 - y0) / pitch - 1e-9))
+    return ImageGrid(x0, y1, pitch, pitch, nx, ny, kind="shared")
+
+
 
 def dispersion_study(
     rayfiles: Sequence[str | os.PathLike[str]],
@@ -354,11 +407,17 @@ def dispersion_study(
     Returns
     -------
     dict
-        JSON-friendly report: per source and system, the metrics above and the pictures.
+        JSON-friendly report: per source and system, the metrics above and the pictures;
+        ``grids``: per system, the image grid all its pictures share (one scale, so their
+        spreads compare).
+
+    Raises
+    ------
+    OptionError, MissingDependencyError
+        Bad options, or a real system without optiland: checked before anything is written.
     """
     from specsource.preview.output import write_render_outputs
     from specsource.preview.renderer import render
-    from specsource.preview.systems import make_system
 
     paths = [Path(p) for p in rayfiles]
     if not paths:
@@ -368,42 +427,51 @@ def dispersion_study(
         raise OptionError(
             "--label", f"expected {len(paths)} labels (one per ray file), got {len(names)}"
         )
-    unknown = [s for s in systems if s not in ("prism", "singlet", "ideal-chromatic")]
-    if unknown:
-        raise OptionError("--systems", f"expected prism, singlet or ideal-chromatic, got {unknown}")
+    check_study_systems(systems)
+    spec = parse_filter(filter_spec) if isinstance(filter_spec, str) else filter_spec
     out_dir = Path(output_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    report: dict[str, Any] = {"focus_wavelength_nm": focus_wavelength_nm, "sources": {}}
-    for name, path in zip(names, paths, strict=True):
-        entry: dict[str, Any] = {"rayfile": str(path)}
-        for sys_name in systems:
-            if sys_name == "ideal-chromatic":
-                system = make_system(
-                    "ideal",
-                    glass="N-BK7",
-                    focal_length_mm=100.0,
-                    focus_wavelength_nm=focus_wavelength_nm,
-                )
-            else:
-                system = make_system(sys_name, focus_wavelength_nm=focus_wavelength_nm)
-            result = render(path, system, grid="auto", spectral=True)
+    report: dict[str, Any] = {
+        "focus_wavelength_nm": focus_wavelength_nm,
+        "sources": {name: {"rayfile": str(path)} for name, path in zip(names, paths, strict=True)},
+        "grids": {},
+    }
+    for sys_name in systems:
+        # Every source through this system, then one grid for all their pictures.
+        runs = []
+        for path in paths:
+            system = _study_system(sys_name, focus_wavelength_nm)
+            runs.append((path, system, render(path, system, grid="auto", spectral=True)))
+        grid = shared_grid([r.grid for _, _, r in runs])
+        report["grids"][sys_name] = grid.to_dict()
+        for name, (path, system, result) in zip(names, runs, strict=True):
+            if result.grid != grid:
+                result = render(path, system, grid=grid, spectral=True)
             png = write_render_outputs(
                 result, out_dir / f"{name}-{sys_name}.png", exposure_ev=exposure_ev
             )
             metrics = (
                 prism_metrics(result) if sys_name == "prism" else singlet_metrics(result, system)
             )
-            entry[sys_name] = {
+            report["sources"][name][sys_name] = {
                 "png": str(png.png),
                 "rays_traced": result.stats.n_rays,
                 "rays_imaged": result.stats.n_reached,
                 **metrics,
             }
-        report["sources"][name] = entry
-    if filter_spec is not None:
-        spec = parse_filter(filter_spec) if isinstance(filter_spec, str) else filter_spec
+    if spec is not None:
         report["filter"] = _filter_study(paths, names, spec, reference, out_dir, exposure_ev)
     return report
+
+
+def _study_system(sys_name: str, focus_wavelength_nm: float) -> Any:
+    from specsource.preview.systems import make_system
+
+    if sys_name == "ideal-chromatic":
+        return make_system(
+            "ideal", glass="N-BK7", focal_length_mm=100.0, focus_wavelength_nm=focus_wavelength_nm
+        )
+    return make_system(sys_name, focus_wavelength_nm=focus_wavelength_nm)
 
 
 def _filter_study(
