@@ -286,7 +286,10 @@ def linearise(
     alpha_mode = None
     if alpha is not None:
         alpha01 = coverage(alpha)
-        alpha_mode = "straight" if image.metadata.get("oiio:UnassociatedAlpha") else "premultiplied"
+        # OpenImageIO's GIF reader returns the palette colour as stored (a transparent index
+        # keeps its colour at alpha 0) without saying so: straight alpha.
+        straight = image.metadata.get("oiio:UnassociatedAlpha") or image.format == "gif"
+        alpha_mode = "straight" if straight else "premultiplied"
 
     # 5. decode and convert
     rgb = _convert(image, colour, alpha01, alpha_mode, detection, working, grey, notes)
