@@ -16,10 +16,10 @@ from typing import Annotated, Any
 import typer
 
 __all__ = [
+    "deviation_lines",
     "register",
     "render_command",
     "run_render",
-    "deviation_lines",
     "sidecar_notes",
     "study_dispersion_command",
 ]

@@ -38,16 +38,16 @@ from specsource.rays import RayBatch
 
 __all__ = [
     "SOURCE_VARIANTS",
-    "FilterSpec",
     "STUDY_SYSTEMS",
+    "FilterSpec",
     "check_study_systems",
     "chromatic_focal_shift",
     "dispersion_study",
-    "shared_grid",
     "filtered",
     "format_study",
     "parse_filter",
     "prism_metrics",
+    "shared_grid",
     "singlet_metrics",
     "slit_image",
     "slit_sources",
