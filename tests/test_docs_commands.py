@@ -3,7 +3,8 @@
 The commands are read from the documents themselves: every line of a ```sh block (a trailing
 ``\\`` joins the next line) and every ``$ `` line of a ```console or plain ``` block.  Each
 document's commands run in order (a later one may read what an earlier one wrote) in a copy of
-the repository root under ``tmp_path``, so nothing is written outside the test's folder.
+the repository root under ``tmp_path``, with specsource's cache directory there too, so nothing
+is written outside the test's folder.
 
 What a word of a command means here:
 
@@ -227,6 +228,9 @@ def run_documented(c: Command, cwd: Path, *, shrink: bool, timeout: float = 600)
     src = str(Path(specsource.__file__).resolve().parents[1])
     env["PYTHONPATH"] = os.pathsep.join([src, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     env.pop("COLUMNS", None)
+    # specsource's cache (spectral tables, learned stage costs) stays in the test's folder too,
+    # unless the run already chose one (tests/spectra/conftest.py, or CI keeping one).
+    env.setdefault("SPECSOURCE_CACHE_DIR", str(cwd.parent / "specsource-cache"))
     printed = []
     for part in re.split(r"\s*&&\s*", c.text):
         argv, extra = _argv(shlex.split(part, comments=True))
