@@ -95,7 +95,7 @@ def test_progress_only_on_a_terminal_and_never_with_quiet(cli, example_png, tmp_
     assert shown.code == 0
     for label in ("decoding the image", "linearising", "upsampling spectra", "allocating rays"):
         assert label in shown.err
-    assert "generating and writing rays" in shown.err and "4,000/4,000" in shown.err
+    assert "generating and writing rays" in shown.err and "2,000/2,000 rays" in shown.err  # rays, not work units
     assert "/?" not in shown.err
 
     rgb3 = cli("convert", example_png, "-o", out, "--mode", "rgb3", "--seed", "1")
