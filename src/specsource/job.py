@@ -249,6 +249,9 @@ class Job:
         that order; then, from :meth:`write`, ``("write", done, total)`` as rays are
         generated and written (``total`` twice the ray count, as ``write``'s ``progress``).
         It only observes: the stages and their results are the same without it.
+    frame_key
+        The frame number keying the random streams and the file order (default: the
+        decoded frame's index); an image sequence gives each file its number.
 
     Attributes
     ----------
@@ -270,6 +273,7 @@ class Job:
         frame: int = 0,
         time_s: float | None = None,
         on_stage: StageHook | None = None,
+        frame_key: int | None = None,
         **options: Any,
     ) -> None:
         from specsource.sampling.rng import resolve_seed
@@ -284,6 +288,7 @@ class Job:
         self._source = image
         self._frame = frame
         self._time_s = time_s
+        self._frame_key = frame_key
         self._post_notes: list[str] = []
         self._post_record: dict[str, Any] = {}
         self._on_stage = on_stage
@@ -322,8 +327,20 @@ class Job:
 
     @property
     def frame(self) -> int:
-        """The frame converted."""
+        """The frame converted: the key of its random streams and file order (the decoded
+        frame of a video, or the ``frame_key`` given, e.g. a sequence's frame number)."""
+        if self._frame_key is not None:
+            return int(self._frame_key)
         return int(self.image.frame)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The job for pickling (:mod:`specsource.scale` ships planned jobs to workers):
+        every computed stage, without the stage hook and the ray generator (rebuilt on
+        first use; it holds a lock)."""
+        state = self.__dict__.copy()
+        state.pop("_generator", None)
+        state["_on_stage"] = None
+        return state
 
     @cached_property
     def linear(self) -> LinearImage | None:
@@ -644,12 +661,13 @@ class Job:
         """
         yield from self._file_order(start, stop)
 
-    def _finish(self) -> None:
-        """After generation: band mode reports the pixels whose colour could not be exact."""
+    def _finish(self, report: Any = None) -> None:
+        """After generation: band mode reports the pixels whose colour could not be exact
+        (``report``: a ``MatchReport`` of rays generated elsewhere, e.g. on workers)."""
         p = self.allocation
         if not self.spectral or p.bands is None:
             return
-        p.match[:] = [self._generator.match_report()]
+        p.match[:] = [self._generator.match_report() if report is None else report]
         inexact = sum(m.unmatched for m in p.match)
         worst = max((m.max_relative_error for m in p.match), default=0.0)
         self._post_record.update(inexact_pixels=inexact, max_relative_xyz_error=worst)
@@ -709,8 +727,7 @@ class Job:
         start = time.perf_counter()
         output = Path(output)
         fmt = self.output_format(output)
-        cfg, img = self.config, self.image
-        description = cfg.description or f"specsource {__version__} {cfg.mode}: {Path(img.path).name}"
+        img = self.image
         total_work = 2 * self.n_rays
         done = 0
 
@@ -723,53 +740,14 @@ class Job:
                 self._on_stage("write", done, total_work)
 
         rays = self._file_order(progress=step)
-        scene = self.region.scene
-        options_record = cfg.to_dict() | scene.to_dict() | {"seed": self.seed}
-        extra: dict[str, Any] = {}
-        if fmt == "tm25":  # the TM-25 header records the wavelengths and its text fields the provenance
-            extra = {
-                "wavelengths_nm": self.wavelengths_nm,
-                "data_reference": str(img.path),
-                "additional_info": options_record,
-            }
 
         def sidecar_record(summary: Any) -> dict[str, Any]:
             # called by the writer at close; it adds the file's name, size and SHA-256
-            return {
-                "specsource": __version__,
-                "file": output.name,
-                "format": fmt,
-                "created": datetime.now(UTC).isoformat(timespec="seconds"),
-                "image": {
-                    "path": str(img.path),
-                    "width": img.width,
-                    "height": img.height,
-                    "format": img.format,
-                    "bit_depth": img.bit_depth,
-                    "frame": img.frame,
-                    "crop": list(cfg.image.crop) if cfg.image.crop else None,
-                },
-                "mode": cfg.mode,
-                "seed": self.seed,
-                "options": options_record,
-                "scene": scene.to_dict(),
-                "target": cfg.target.to_dict(),
-                **self.record,
-                "n_rays": summary.n_rays,
-                "total_flux": summary.total_flux,
-                "units": cfg.units,
-                "rays_per_wavelength": _wavelength_record(self.rays_per_wavelength, summary),
-            }
+            return self.sidecar_record(output, fmt, summary)
 
         t_write = time.perf_counter()
         with open_writer(
-            output,
-            fmt,
-            description=description,
-            units=cfg.units,
-            metadata=sidecar_record,
-            protect=(img.path,),
-            **extra,
+            output, fmt, metadata=sidecar_record, protect=(img.path,), **self.writer_options(fmt)
         ) as writer:
             for batch in rays:
                 writer.write(batch)
@@ -789,6 +767,53 @@ class Job:
             frame=self.frame,
             notes=self.notes,
         )
+
+    def writer_options(self, fmt: str) -> dict[str, Any]:
+        """The writer's options for a file of format ``fmt`` (:func:`~specsource.formats.open_writer`
+        keywords besides the path, ``metadata`` and ``protect``)."""
+        cfg, img = self.config, self.image
+        description = cfg.description or f"specsource {__version__} {cfg.mode}: {Path(img.path).name}"
+        options: dict[str, Any] = {"description": description, "units": cfg.units}
+        if fmt == "tm25":  # the TM-25 header records the wavelengths and its text fields the provenance
+            options |= {
+                "wavelengths_nm": self.wavelengths_nm,
+                "data_reference": str(img.path),
+                "additional_info": self._options_record(),
+            }
+        return options
+
+    def _options_record(self) -> dict[str, Any]:
+        return self.config.to_dict() | self.region.scene.to_dict() | {"seed": self.seed}
+
+    def sidecar_record(self, output: str | Path, fmt: str, summary: Any) -> dict[str, Any]:
+        """The sidecar's record of the file ``output`` whose writer's summary is ``summary``
+        (the writer adds the file's name, size and SHA-256)."""
+        cfg, img, scene = self.config, self.image, self.region.scene
+        return {
+            "specsource": __version__,
+            "file": Path(output).name,
+            "format": fmt,
+            "created": datetime.now(UTC).isoformat(timespec="seconds"),
+            "image": {
+                "path": str(img.path),
+                "width": img.width,
+                "height": img.height,
+                "format": img.format,
+                "bit_depth": img.bit_depth,
+                "frame": img.frame,
+                "crop": list(cfg.image.crop) if cfg.image.crop else None,
+            },
+            "mode": cfg.mode,
+            "seed": self.seed,
+            "options": self._options_record(),
+            "scene": scene.to_dict(),
+            "target": cfg.target.to_dict(),
+            **self.record,
+            "n_rays": summary.n_rays,
+            "total_flux": summary.total_flux,
+            "units": cfg.units,
+            "rays_per_wavelength": _wavelength_record(self.rays_per_wavelength, summary),
+        }
 
     def dry_run(self, output: str | Path) -> ConvertResult:
         """What :meth:`write` would report, without drawing a ray (``--dry-run``)."""

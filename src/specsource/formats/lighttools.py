@@ -130,6 +130,11 @@ class LightToolsWriter(WavelengthColumnWriter):
     wavelength_unit = "nm"
 
     @property
+    def record_bytes(self) -> int:
+        """32 bytes a ray with wavelengths, 28 without."""
+        return 4 * _RECORD_FLOATS[self.colour_info]
+
+    @property
     def colour_info(self) -> int:
         """The header's colour info: 2 (wavelength per ray) or 0 (none)."""
         return WAVELENGTH if self.wavelength_column else NO_COLOUR

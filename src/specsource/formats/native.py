@@ -82,6 +82,11 @@ class NpyWriter(RayWriter):
     format_name = "npy"
     suffixes = (".npy",)
 
+    @property
+    def record_bytes(self) -> int:
+        """40 bytes a ray (:data:`~specsource.rays.RAY_DTYPE`)."""
+        return int(RAY_DTYPE.itemsize)
+
     def _header_bytes(self) -> bytes:
         return _npy_header(self.n_rays)
 

@@ -159,6 +159,11 @@ class TM25Writer(RayWriter):
     format_name = "tm25"
     suffixes = (".tm25ray",)
 
+    @property
+    def record_bytes(self) -> int:
+        """32 bytes a ray with a wavelength per ray, 28 for the single-wavelength variant."""
+        return 32 if self.spectral_id == PER_RAY_WAVELENGTH else 28
+
     def __init__(
         self,
         path: str | os.PathLike[str],

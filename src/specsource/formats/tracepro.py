@@ -92,6 +92,11 @@ class TraceProWriter(WavelengthColumnWriter):
     suffixes = (".txt",)
     wavelength_unit = "um"
 
+    @property
+    def record_bytes(self) -> int:
+        """114 bytes a line with the wavelength column, 100 without (fixed-width fields)."""
+        return (8 if self.wavelength_column else 7) * (1 + E6_WIDTH) + len(_NEWLINE)
+
     def _header_bytes(self) -> bytes:
         count = f"{self.n_rays:>{_COUNT_WIDTH}d}"
         titles = COLUMN_TITLES + (" Wavelength" if self.wavelength_column else "")

@@ -169,6 +169,13 @@ class RayWriter(abc.ABC):
     #: File suffixes (lower case) that select this format in
     #: :func:`~specsource.formats.infer_format`.
     suffixes: ClassVar[tuple[str, ...]] = ()
+    #: The float64 accumulators a batch adds to (summed batch by batch in file order; a
+    #: range writer, :mod:`specsource.formats.ranges`, returns them per batch so that the
+    #: totals of a file written in ranges are summed in the same order).
+    batch_sums: ClassVar[tuple[str, ...]] = ("_flux_sum",)
+    #: Set (before ``__init__``) by :func:`~specsource.formats.ranges.range_writer`: the
+    #: writer then encodes rays for a range of a file and creates no file.
+    _detached: bool = False
 
     def __init__(
         self,
@@ -193,11 +200,12 @@ class RayWriter(abc.ABC):
         )
         if isinstance(self.metadata, Mapping):
             dump_sidecar(self.path, self.metadata)  # not JSON: refused before any work
-        check_output(
-            self.path,
-            sidecar=None if metadata is None else sidecar_path(self.path),
-            protect=self._protect,
-        )
+        if not self._detached:
+            check_output(
+                self.path,
+                sidecar=None if metadata is None else sidecar_path(self.path),
+                protect=self._protect,
+            )
 
         self._summary: WriteSummary | None = None
         self._state = "new"
@@ -211,6 +219,11 @@ class RayWriter(abc.ABC):
         self._wl_min = np.inf
         self._wl_max = -np.inf
         self._wl_distinct: NDArray[np.float32] | None = np.zeros(0, np.float32)
+        if self._detached:
+            self._tmp_path = self.path
+            self._state = "detached"
+            self._header_len = len(self._header_bytes())
+            return
 
         self._tmp_path, self._fh = create_temp(self.path)
         self._state = "open"
@@ -244,6 +257,17 @@ class RayWriter(abc.ABC):
     def _trailer_bytes(self) -> bytes:
         """Bytes appended after the last ray at close (none by default)."""
         return b""
+
+    @property
+    def record_bytes(self) -> int | None:
+        """Bytes of one ray in the file, or None when records vary in length (then a file
+        cannot be written in place range by range, :mod:`specsource.formats.ranges`)."""
+        return None
+
+    @property
+    def header_bytes(self) -> int:
+        """Length of the header (the records start there)."""
+        return self._header_len
 
     # ------------------------------------------------------------------ properties
 

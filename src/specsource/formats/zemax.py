@@ -117,6 +117,12 @@ class ZemaxWriter(RayWriter):
 
     format_name = "zemax"
     suffixes = (".sdf", ".dat")
+    batch_sums = ("_flux_sum", "_flux_wl_sum")
+
+    @property
+    def record_bytes(self) -> int:
+        """32 bytes a ray (format 2) or 28 (format 0)."""
+        return 4 * _RECORD_FLOATS[self.ray_format]
 
     def __init__(
         self,

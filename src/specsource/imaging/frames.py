@@ -11,6 +11,13 @@ One source file is written per frame, named by :func:`frame_output_path`:
 an output name holding a printf field (``out_%04d.sdf``, ``shot%d.dat``) or a
 ``{frame}`` field (``out_{frame:05d}.sdf``) is formatted with the frame index
 instead.
+
+An *image sequence* is an input named by a printf pattern (``render.%04d.exr``: the files
+whose names have a number in that place; each frame's number is that number) or a glob
+(``'frames/*.exr'``, quoted so that the shell does not expand it: the matching files in
+sorted order; each frame's number is its 0-based position).  :func:`expand_sequence`
+lists its frames; ``--frames`` then selects by position in that list (``0:10`` the first
+ten files), and outputs are named by the frame's number.
 """
 
 from __future__ import annotations
@@ -21,10 +28,18 @@ from pathlib import Path
 
 from specsource.errors import OptionError
 
-__all__ = ["count_frames", "frame_output_path", "frame_range", "parse_frame_range"]
+__all__ = [
+    "count_frames",
+    "expand_sequence",
+    "frame_output_path",
+    "frame_range",
+    "is_sequence",
+    "parse_frame_range",
+]
 
 _RANGE = re.compile(r"^\s*(-?\d+)?\s*(?::\s*(-?\d+)?\s*(?::\s*(-?\d+)?\s*)?)?$")
 _PRINTF = re.compile(r"%(0?\d*)d")
+_GLOB = re.compile(r"[*?\[]")
 
 
 def count_frames(path: str | os.PathLike[str]) -> int:
@@ -112,3 +127,60 @@ def frame_output_path(output: str | os.PathLike[str], frame: int, frames: int) -
     suffix = "".join(p.suffixes[-1:])
     stem = p.name[: len(p.name) - len(suffix)] if suffix else p.name
     return p.with_name(f"{stem}_{frame:0{digits}d}{suffix}")
+
+
+def is_sequence(source: str | os.PathLike[str]) -> bool:
+    """True when ``source`` names an image sequence (a printf field or glob characters)
+    rather than an existing file."""
+    text = os.fspath(source)
+    if Path(text).exists():
+        return False
+    name = Path(text).name
+    return bool(_PRINTF.search(name) or _GLOB.search(text))
+
+
+def expand_sequence(pattern: str | os.PathLike[str]) -> list[tuple[int, Path]]:
+    """The frames of an image sequence: ``(number, path)`` in order.
+
+    Parameters
+    ----------
+    pattern
+        ``dir/render.%04d.exr`` (a printf field in the file name: the files with a number
+        there — padded to the width when the field has one; the number is the frame's) or
+        a glob ``dir/*.exr`` (the matching files sorted by name; the number is the position,
+        0-based).
+
+    Raises
+    ------
+    OptionError
+        No file matches, or two files of a printf pattern have the same number.
+    """
+    import glob
+
+    text = os.fspath(pattern)
+    p = Path(text)
+    m = _PRINTF.search(p.name)
+    if m is not None and not _GLOB.search(text):
+        width = m.group(1)
+        digits = r"\d+" if not width else r"\d{%d,}" % int(width)
+        rx = re.compile(
+            re.escape(p.name[: m.start()]) + f"({digits})" + re.escape(p.name[m.end() :]) + "$"
+        )
+        directory = p.parent
+        found: dict[int, Path] = {}
+        if directory.is_dir():
+            for entry in sorted(directory.iterdir()):
+                if (hit := rx.match(entry.name)) and entry.is_file():
+                    n = int(hit.group(1))
+                    if n in found:
+                        raise OptionError(
+                            "IMAGE", f"{found[n].name} and {entry.name} are both frame {n} of {text}"
+                        )
+                    found[n] = entry
+        if not found:
+            raise OptionError("IMAGE", f"no file matches the sequence {text}")
+        return sorted(found.items())
+    paths = sorted(Path(f) for f in glob.glob(text) if Path(f).is_file())
+    if not paths:
+        raise OptionError("IMAGE", f"no file matches {text!r}")
+    return list(enumerate(paths))
