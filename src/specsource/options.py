@@ -396,12 +396,36 @@ COMMAND_OPTIONS: tuple[Option, ...] = (
         help="Convert frames `A` to `B − 1` (Python slice syntax), one file each: "
         "`OUT.sdf` → `OUT_0007.sdf` (or put `%04d` or `{frame:04d}` in `OUT`)",
         details="Slices: `A:`, `:B`, `-10:`, `A:B:S`, `N`; numbers have at least four digits. "
-        "Each frame has its own random streams.",
+        "Each frame has its own random streams. For an image sequence (`render.%04d.exr`, "
+        "`'frames/*.exr'`) it selects by position in the sequence, and files are named by "
+        "the frame's number.",
+    ),
+    Option(
+        "scheduler", "command", "scheduler", "any",
+        metavar="WHERE", default="threads",
+        help="Where the frames and range tasks run: `threads` (this process), `local:N` "
+        "(a Dask cluster of N worker processes for this job), `tcp://HOST:PORT` (a running "
+        "Dask scheduler)",
+        details="Distributed schedulers need `pip install 'specsource[dask]'`; the files are "
+        "byte-identical to `threads`. See [scale.md](scale.md).",
+    ),
+    Option(
+        "task-rays", "command", "task_rays", "any",
+        pytype=int, unit="rays", default="10000000",
+        help="Rays per range task on a distributed scheduler, rounded up to whole "
+        "`--chunk-rays`: a frame of more rays is spread over the workers",
+    ),
+    Option(
+        "keep-going", "command", "keep_going", "any",
+        pytype=bool,
+        help="With several frames, convert the others when one fails (exit status 1 at the "
+        "end); default: stop at the first failure",
     ),
     Option(
         "json", "command", "json_output", "any",
         pytype=bool,
-        help="Print one JSON object describing what was written",
+        help="Print one JSON object describing what was written (a list, one per frame, "
+        "with `--frames` or a sequence)",
     ),
     Option(
         "quiet", "command", "quiet", "any",

@@ -14,7 +14,7 @@ from specsource.cli._options import add_job_options, job_options, typer_option
 if TYPE_CHECKING:
     from specsource.job import ConvertPlan, ConvertResult
 
-__all__ = ["convert_command", "run_convert"]
+__all__ = ["convert_command", "run_convert", "run_scaled"]
 
 
 @add_job_options(after="config")
@@ -22,7 +22,8 @@ def convert_command(
     image: Annotated[
         Path,
         typer.Argument(
-            help="Image (PNG, JPEG, BMP, GIF, TIFF, HDR, EXR...) or video (MOV, MP4, MKV...) file."
+            help="Image (PNG, JPEG, BMP, GIF, TIFF, HDR, EXR...) or video (MOV, MP4, MKV...) file, "
+            "or an image sequence: a printf pattern (render.%04d.exr) or a quoted glob ('frames/*.exr')."
         ),
     ],
     *,
@@ -32,12 +33,26 @@ def convert_command(
     frame: Annotated[int, typer_option("frame")] = 0,
     time_s: Annotated[float | None, typer_option("time")] = None,
     frames: Annotated[str | None, typer_option("frames")] = None,
+    scheduler: Annotated[str | None, typer_option("scheduler")] = None,
+    task_rays: Annotated[int | None, typer_option("task-rays")] = None,
+    keep_going: Annotated[bool, typer_option("keep-going")] = False,
     json_output: Annotated[bool, typer_option("json")] = False,
     quiet: Annotated[bool, typer_option("quiet")] = False,
     **options: Any,
 ) -> None:
     """Convert an image into a ray source file aimed at the target aperture."""
+    from specsource.imaging.frames import is_sequence
+
     given = job_options(options)
+    if is_sequence(image) or scheduler not in (None, "threads") or task_rays is not None or keep_going:
+        code = run_scaled(
+            image, output, given, frames,
+            config_path=config, scheduler=scheduler or "threads", task_rays=task_rays,
+            keep_going=keep_going, json_output=json_output, quiet=quiet, dry_run=dry_run,
+        )  # fmt: skip
+        if code:
+            raise typer.Exit(code)
+        return
     if frames is not None:
         run_frames(
             image, output, given, frames, config_path=config, json_output=json_output, quiet=quiet, dry_run=dry_run
@@ -89,6 +104,135 @@ def run_frames(
     if json_output:
         print_json([_report(r) for r in results])
     return results
+
+
+def run_scaled(
+    image: Path,
+    output: Path,
+    options: Mapping[str, object],
+    frames: str | None,
+    *,
+    config_path: Path | None,
+    scheduler: str,
+    task_rays: int | None,
+    keep_going: bool,
+    json_output: bool,
+    quiet: bool,
+    dry_run: bool = False,
+) -> int:
+    """Frames of a video or an image sequence, or one frame, on ``--scheduler``: one
+    progress line over all tasks, a line (or a JSON list) of results; the exit status."""
+    from specsource.cli._common import print_json
+    from specsource.config import build_config, load_toml
+    from specsource.scale import DEFAULT_TASK_RAYS, convert_frames, frame_specs, parse_scheduler
+
+    merged: dict[str, object] = {}
+    if config_path is not None:
+        merged.update(load_toml(config_path))
+    merged.update({k: v for k, v in options.items() if v is not None})
+    cfg = build_config(merged)
+    if task_rays is not None and task_rays < 1:
+        from specsource.errors import OptionError
+
+        raise OptionError("--task-rays", f"expected at least 1 ray, got {task_rays}")
+    parse_scheduler(scheduler)  # a bad value before any file is read
+    specs = frame_specs(image, output, frames)
+    if dry_run:
+        return _dry_run_frames(specs, cfg, json_output=json_output, quiet=quiet)
+    show = _ProgressLine(enabled=not (quiet or json_output))
+    unit = "lm" if cfg.units == "photometric" else "W"
+
+    def on_frame(outcome: Any) -> None:
+        show.clear()
+        if outcome.error is not None:
+            if keep_going:
+                error_line(outcome.error)
+            return
+        r = outcome.result
+        if not (quiet or json_output):
+            for note in r.notes:
+                print(f"note: frame {r.frame}: {note}", file=sys.stderr)
+            print(
+                f"wrote {r.path} ({r.format}): {r.n_rays} rays, total flux {r.total_flux:.6g} {unit}, "
+                f"seed {r.seed}, frame {r.frame}, {r.seconds:.2f} s"
+            )
+
+    try:
+        outcomes = convert_frames(
+            specs, cfg, scheduler=scheduler, task_rays=task_rays or DEFAULT_TASK_RAYS,
+            keep_going=keep_going, progress=show, on_frame=on_frame, announce=not (quiet or json_output),
+        )  # fmt: skip
+    finally:
+        show.clear()
+    failed = [o for o in outcomes if o.error is not None]
+    if json_output:
+        rows = [
+            {"frame": o.spec.number, "source": str(o.spec.source), "path": str(o.spec.output), "written": False,
+             "error": o.error} if o.result is None else _report(o.result) | {"tasks": o.tasks}
+            for o in outcomes
+        ]  # fmt: skip
+        print_json(rows if frames is not None or len(specs) > 1 else rows[0])
+    elif failed and not quiet:
+        error_line(f"{len(failed)} of {len(specs)} frames failed")
+    return 1 if failed else 0
+
+
+def error_line(message: str) -> None:
+    """One ``specsource: error: ...`` line on standard error (as the command line's)."""
+    print(f"specsource: error: {' '.join(message.split())}", file=sys.stderr)
+
+
+def _dry_run_frames(specs: list[Any], cfg: Any, *, json_output: bool, quiet: bool) -> int:
+    """``--dry-run`` over frames: each frame planned here, nothing written."""
+    from specsource.cli._common import print_json
+    from specsource.job import Job
+
+    rows = []
+    for spec in specs:
+        job = Job(spec.source, cfg, frame=spec.frame, frame_key=spec.key)
+        fmt = job.output_format(spec.output)
+        plan = job.estimate(fmt, spec.output)
+        result = job.dry_run(spec.output)
+        rows.append(_report(result, plan))
+        if not (quiet or json_output):
+            print(f"frame {result.frame}: would write {spec.output}: {plan.n_rays} rays, "
+                  f"about {plan.estimated_bytes / 1e6:.1f} MB")  # fmt: skip
+    if json_output:
+        print_json(rows if len(rows) > 1 else rows[0])
+    return 0
+
+
+class _ProgressLine:
+    """One progress line on standard error over all frames and tasks (a terminal only)."""
+
+    def __init__(self, enabled: bool) -> None:
+        from specsource.cli._common import interactive
+
+        self.enabled = enabled and interactive()
+        self.shown = False
+        self.last = 0.0
+
+    def __call__(self, p: Any) -> None:
+        import time
+
+        now = time.monotonic()
+        if not self.enabled or now - self.last < 0.2:
+            return
+        self.last = now
+        failed = f", {p.frames_failed} failed" if p.frames_failed else ""
+        line = (
+            f"frames {p.frames_done}/{p.frames_total}{failed}, tasks {p.tasks_done}/{p.tasks_submitted}, "
+            f"{p.rays_done / 1e6:.1f} M of {p.rays_planned / 1e6:.1f} M rays, {p.rate / 1e6:.2f} M rays/s"
+        )
+        sys.stderr.write("\r\x1b[2K" + line)
+        sys.stderr.flush()
+        self.shown = True
+
+    def clear(self) -> None:
+        if self.shown:
+            sys.stderr.write("\r\x1b[2K")
+            sys.stderr.flush()
+            self.shown = False
 
 
 def run_convert(

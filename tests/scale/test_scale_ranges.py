@@ -1,0 +1,202 @@
+"""Range tasks on a Dask cluster: one frame split over workers equals the serial file, byte for
+byte, in every format; worker deaths, unreadable frames and cancellation leave nothing partial."""
+
+from __future__ import annotations
+
+import json
+import pickle
+import sys
+
+import pytest
+import scalekit
+from scalekit import KillOnce, leftovers, sha, write_exr
+
+from specsource.config import build_config
+from specsource.errors import OptionError, SpecsourceError
+from specsource.scale import FrameSpec, convert_frames, parse_scheduler, task_ranges
+
+EXAMPLE = "data/examples/colorchecker.png"
+
+#: output name → job options (small: ~8 000 rays, chunks of 250, ranges of 1 000 → ≥ 8 tasks)
+CASES = {
+    "continuous.sdf": {"rays": 8000, "seed": 4},
+    "flux.dat": {"rays": 8000, "seed": 4},
+    "bands.tm25ray": {"rays": 8000, "bands": 8, "seed": 5},
+    "auto.ray": {"rays": 8000, "bands": "auto", "seed": 6, "sampler": "random"},
+    "photometric.txt": {"rays": 8000, "seed": 8, "units": "photometric", "method": "mallett2019"},
+    "reflectance.npy": {"rays-per-pixel": 2, "seed": 7, "interpretation": "reflectance", "downsample": 2},
+    "rgb3.txt": {"mode": "rgb3", "rays-per-pixel": 2, "seed": 3},
+    "rgb3.sdf": {"mode": "rgb3", "rays-per-pixel": 2, "seed": 3},
+}
+
+
+def _record(path):
+    data = json.loads(path.with_name(path.name + ".json").read_text())
+    data.pop("created")
+    data.pop("file")
+    return data
+
+
+@pytest.mark.filterwarnings("ignore::specsource.errors.SpecsourceWarning")
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_one_frame_in_eight_or_more_range_tasks_equals_the_serial_file(name, client, tmp_path, example_png):
+    cfg = build_config({**CASES[name], "chunk-rays": 250})
+    serial, spread = tmp_path / f"s_{name}", tmp_path / f"p_{name}"
+    [one] = convert_frames([FrameSpec(example_png, serial)], cfg)
+    [many] = convert_frames([FrameSpec(example_png, spread)], cfg, scheduler=client, task_rays=1000)
+    assert many.error is None and many.tasks >= 8
+    assert sha(spread) == sha(serial)
+    assert _record(spread) == _record(serial)  # the sidecar too (its binding and totals)
+    assert many.result.n_rays == one.result.n_rays and many.result.total_flux == one.result.total_flux
+    assert many.result.notes == one.result.notes
+    assert not leftovers(tmp_path)
+
+
+def test_ranges_start_on_chunk_boundaries():
+    assert task_ranges(10, 4, 3) == [(0, 6), (6, 10)]
+    assert task_ranges(0, 4, 3) == []
+    assert task_ranges(7, 100, 3) == [(0, 7)]
+    assert all(a % 250 == 0 for a, _ in task_ranges(8000, 1000, 250))
+
+
+def test_a_killed_worker_is_replaced_and_the_bytes_do_not_change(client, tmp_path, example_png):
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(scalekit)
+    cfg = build_config({"rays": 8000, "bands": 8, "seed": 5, "chunk-rays": 250})
+    marker = tmp_path / "killed"
+    [ref] = convert_frames([FrameSpec(example_png, tmp_path / "ref.sdf")], cfg)
+    [out] = convert_frames(
+        [FrameSpec(example_png, tmp_path / "out.sdf")], cfg, scheduler=client, task_rays=1000,
+        task_hook=KillOnce(marker, start=3000),
+    )  # fmt: skip
+    assert marker.exists(), "the hook did not end a worker"
+    assert out.error is None
+    assert sha(tmp_path / "out.sdf") == sha(tmp_path / "ref.sdf")
+    assert out.result.notes == ref.result.notes
+    assert not leftovers(tmp_path)
+    client.wait_for_workers(2, timeout=60)  # the nanny restarted it, for the next tests
+
+
+def _sequence_with_a_corrupt_frame(tmp_path):
+    d = tmp_path / "seq"
+    d.mkdir()
+    for i in range(4):
+        write_exr(d / f"f.{i:04d}.exr", 0.5 + 0.2 * i)
+    (d / "f.0002.exr").write_bytes(b"v/1\x01" + b"\0" * 200)  # an EXR magic, then nothing
+    return d
+
+
+def test_an_unreadable_frame_stops_the_job_with_a_line_naming_it(client, tmp_path):
+    from specsource.scale import frame_specs
+
+    d = _sequence_with_a_corrupt_frame(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    specs = frame_specs(str(d / "f.%04d.exr"), out / "ray.sdf")
+    cfg = build_config({"rays": 2000, "seed": 1})
+    with pytest.raises(SpecsourceError) as err:
+        convert_frames(specs, cfg, scheduler=client)
+    message = str(err.value)
+    assert message.startswith("frame 2 (") and "f.0002.exr" in message and "\n" not in message
+    assert not (out / "ray_0002.sdf").exists() and not leftovers(out)
+
+
+def test_keep_going_converts_the_other_frames(client, tmp_path, cli):
+    from specsource.scale import frame_specs
+
+    d = _sequence_with_a_corrupt_frame(tmp_path)
+    out, serial = tmp_path / "out", tmp_path / "serial"
+    out.mkdir()
+    serial.mkdir()
+    cfg = build_config({"rays": 2000, "seed": 1})
+    outcomes = convert_frames(
+        frame_specs(str(d / "f.%04d.exr"), out / "ray.sdf"), cfg, scheduler=client, keep_going=True
+    )
+    assert [o.error is None for o in outcomes] == [True, True, False, True]
+    assert "f.0002.exr" in outcomes[2].error
+    assert sorted(p.name for p in out.iterdir() if p.suffix == ".sdf") == [
+        "ray_0000.sdf", "ray_0001.sdf", "ray_0003.sdf"
+    ]  # fmt: skip
+    assert not leftovers(out)
+    # the command line, in-process: the same policy, exit status 1, a JSON row per frame
+    r = cli("convert", d / "f.%04d.exr", "-o", serial / "ray.sdf", "--rays", "2000", "--seed", "1",
+            "--keep-going", "--json")  # fmt: skip
+    assert r.code == 1
+    rows = json.loads(r.out)
+    assert [row["frame"] for row in rows] == [0, 1, 2, 3]
+    assert [row["written"] for row in rows] == [True, True, False, True]
+    assert "f.0002.exr" in rows[2]["error"] and "f.0002.exr" in r.err
+    for name in ("ray_0000.sdf", "ray_0001.sdf", "ray_0003.sdf"):
+        assert sha(out / name) == sha(serial / name)
+    r = cli("convert", d / "f.%04d.exr", "-o", serial / "again.sdf", "--rays", "2000", "--seed", "1")
+    assert r.code == 1 and "frame 2 (" in r.err and len(r.err.strip().splitlines()) == 1
+    assert not (serial / "again_0002.sdf").exists() and not (serial / "again_0003.sdf").exists()
+
+
+def test_cancelling_leaves_no_parts(client, tmp_path, example_png):
+    cfg = build_config({"rays": 20000, "seed": 4, "chunk-rays": 250})
+
+    def interrupt(p):
+        if p.tasks_done >= 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        convert_frames(
+            [FrameSpec(example_png, tmp_path / f"o{i}.sdf") for i in range(3)], cfg,
+            scheduler=client, task_rays=250, progress=interrupt,
+        )  # fmt: skip
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+    assert not any(k.startswith("specsource-range") for k in client.who_has())
+
+
+def test_the_job_pickles_with_its_stages_and_rebuilds_its_generator(example_png):
+    import specsource
+
+    job = specsource.plan(example_png, rays=3000, bands=8, seed=2)
+    first = [b.to_records().tobytes() for b in job.rays(0, 3000)]  # the generator is built
+    copy = pickle.loads(pickle.dumps(job))
+    assert "_generator" not in copy.__dict__ and "allocation" in copy.__dict__
+    assert [b.to_records().tobytes() for b in copy.rays(0, 3000)] == first
+
+
+def test_frame_key_keys_the_streams(example_png):
+    import specsource
+
+    a = specsource.Job(example_png, rays=2000, seed=2, frame_key=7)
+    b = specsource.Job(example_png, rays=2000, seed=2)
+    assert a.frame == 7 and b.frame == 0
+    assert next(a.rays(0, 100)).to_records().tobytes() != next(b.rays(0, 100)).to_records().tobytes()
+
+
+def test_scheduler_values():
+    assert parse_scheduler("threads").kind == "threads" and not parse_scheduler(None).distributed
+    assert parse_scheduler("local:3").workers == 3
+    assert parse_scheduler("tcp://10.0.0.1:8786").address == "tcp://10.0.0.1:8786"
+    for bad in ("local:0", "local", "dask", "10.0.0.1:8786"):
+        with pytest.raises(OptionError, match="--scheduler"):
+            parse_scheduler(bad)
+
+
+def test_without_dask_a_distributed_scheduler_is_a_one_line_error(cli, tmp_path, monkeypatch, example_png):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed → ImportError
+    r = cli("convert", example_png, "-o", tmp_path / "o.sdf", "--rays", "1000", "--scheduler", "local:2")
+    assert r.code == 2
+    lines = r.err.strip().splitlines()
+    assert len(lines) == 1 and "pip install 'specsource[dask]'" in lines[0] and "--scheduler" in lines[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sequence_frames_do_not_depend_on_the_others(tmp_path, exr_sequence):
+    from specsource.scale import frame_specs
+
+    cfg = build_config({"rays": 1500, "seed": 9})
+    pattern = str(exr_sequence / "render.%04d.exr")
+    (tmp_path / "all").mkdir()
+    (tmp_path / "one").mkdir()
+    every = convert_frames(frame_specs(pattern, tmp_path / "all" / "r.npy"), cfg)
+    alone = convert_frames(frame_specs(pattern, tmp_path / "one" / "r.npy", "3"), cfg)
+    assert [o.result.frame for o in every] == [1001, 1002, 1003, 1004, 1005]
+    assert [o.spec.output.name for o in alone] == ["r_1004.npy"]
+    assert sha(tmp_path / "all" / "r_1004.npy") == sha(tmp_path / "one" / "r_1004.npy")
+    assert sha(tmp_path / "all" / "r_1004.npy") != sha(tmp_path / "all" / "r_1005.npy")
