@@ -73,5 +73,3 @@ def video(tmp_path_factory) -> Path:
         container.mux(packet)
     container.close()
     return path
-
-

@@ -26,7 +26,11 @@ def write_exr(path: Path, level: float) -> Path:
     import OpenEXR
 
     x = np.linspace(0.05, 1.0, W, dtype=np.float32)[None, :] * np.ones((H, 1), np.float32)
-    channels = {"R": level * x, "G": level * x[:, ::-1].copy(), "B": np.full((H, W), 0.2 * level, np.float32)}
+    channels = {
+        "R": level * x,
+        "G": level * x[:, ::-1].copy(),
+        "B": np.full((H, W), 0.2 * level, np.float32),
+    }
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     OpenEXR.File(header, channels).write(str(path))
     return path

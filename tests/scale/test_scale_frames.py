@@ -39,7 +39,9 @@ def test_exr_sequence_on_local2_equals_the_serial_files(cli, exr_sequence, tmp_p
     for sub in ("serial", "dask", "glob"):
         (tmp_path / sub).mkdir()
     pattern = exr_sequence / "render.%04d.exr"
-    r = cli("convert", pattern, "-o", tmp_path / "serial" / "r.tm25ray", *ARGS, "--bands", "6", "-q")
+    r = cli(
+        "convert", pattern, "-o", tmp_path / "serial" / "r.tm25ray", *ARGS, "--bands", "6", "-q"
+    )
     assert r.code == 0, r.err
     r = cli("convert", pattern, "-o", tmp_path / "dask" / "r.tm25ray", *ARGS, "--bands", "6",
             "--scheduler", "local:2", "--task-rays", "1000", "-q")  # fmt: skip
@@ -69,19 +71,42 @@ def test_a_scheduler_and_workers_started_as_users_start_them(cli, example_png, t
     address = f"tcp://127.0.0.1:{port}"
     procs = [
         subprocess.Popen(
-            [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-             "--port", str(port), "--dashboard-address", f"127.0.0.1:{_free_port()}", "--no-show"],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        )  # fmt: skip
+            [
+                sys.executable,
+                "-m",
+                "distributed.cli.dask_scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--dashboard-address",
+                f"127.0.0.1:{_free_port()}",
+                "--no-show",
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
     ]
     try:
         for _ in range(2):
             procs.append(
                 subprocess.Popen(
-                    [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                     "--nworkers", "1", "--no-dashboard"],
-                    env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                )  # fmt: skip
+                    [
+                        sys.executable,
+                        "-m",
+                        "distributed.cli.dask_worker",
+                        address,
+                        "--nthreads",
+                        "1",
+                        "--nworkers",
+                        "1",
+                        "--no-dashboard",
+                    ],
+                    env=env,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
             )
         import distributed
 
@@ -98,7 +123,16 @@ def test_a_scheduler_and_workers_started_as_users_start_them(cli, example_png, t
         args = ["convert", example_png, "--rays", "8000", "--seed", "3", "--chunk-rays", "250"]
         r = cli(*args, "-o", tmp_path / "serial.ray", "-q")
         assert r.code == 0, r.err
-        r = cli(*args, "-o", tmp_path / "dask.ray", "--scheduler", address, "--task-rays", "1000", "--json")
+        r = cli(
+            *args,
+            "-o",
+            tmp_path / "dask.ray",
+            "--scheduler",
+            address,
+            "--task-rays",
+            "1000",
+            "--json",
+        )
         assert r.code == 0, r.err
         assert json.loads(r.out)["tasks"] == 8
         assert sha(tmp_path / "dask.ray") == sha(tmp_path / "serial.ray")

@@ -24,7 +24,12 @@ CASES = {
     "bands.tm25ray": {"rays": 8000, "bands": 8, "seed": 5},
     "auto.ray": {"rays": 8000, "bands": "auto", "seed": 6, "sampler": "random"},
     "photometric.txt": {"rays": 8000, "seed": 8, "units": "photometric", "method": "mallett2019"},
-    "reflectance.npy": {"rays-per-pixel": 2, "seed": 7, "interpretation": "reflectance", "downsample": 2},
+    "reflectance.npy": {
+        "rays-per-pixel": 2,
+        "seed": 7,
+        "interpretation": "reflectance",
+        "downsample": 2,
+    },
     "rgb3.txt": {"mode": "rgb3", "rays-per-pixel": 2, "seed": 3},
     "rgb3.sdf": {"mode": "rgb3", "rays-per-pixel": 2, "seed": 3},
 }
@@ -39,7 +44,9 @@ def _record(path):
 
 @pytest.mark.filterwarnings("ignore::specsource.errors.SpecsourceWarning")
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_one_frame_in_eight_or_more_range_tasks_equals_the_serial_file(name, client, tmp_path, example_png):
+def test_one_frame_in_eight_or_more_range_tasks_equals_the_serial_file(
+    name, client, tmp_path, example_png
+):
     cfg = build_config({**CASES[name], "chunk-rays": 250})
     serial, spread = tmp_path / f"s_{name}", tmp_path / f"p_{name}"
     [one] = convert_frames([FrameSpec(example_png, serial)], cfg)
@@ -47,7 +54,9 @@ def test_one_frame_in_eight_or_more_range_tasks_equals_the_serial_file(name, cli
     assert many.error is None and many.tasks >= 8
     assert sha(spread) == sha(serial)
     assert _record(spread) == _record(serial)  # the sidecar too (its binding and totals)
-    assert many.result.n_rays == one.result.n_rays and many.result.total_flux == one.result.total_flux
+    assert (
+        many.result.n_rays == one.result.n_rays and many.result.total_flux == one.result.total_flux
+    )
     assert many.result.notes == one.result.notes
     assert not leftovers(tmp_path)
 
@@ -129,7 +138,9 @@ def test_keep_going_converts_the_other_frames(client, tmp_path, cli):
     assert "f.0002.exr" in rows[2]["error"] and "f.0002.exr" in r.err
     for name in ("ray_0000.sdf", "ray_0001.sdf", "ray_0003.sdf"):
         assert sha(out / name) == sha(serial / name)
-    r = cli("convert", d / "f.%04d.exr", "-o", serial / "again.sdf", "--rays", "2000", "--seed", "1")
+    r = cli(
+        "convert", d / "f.%04d.exr", "-o", serial / "again.sdf", "--rays", "2000", "--seed", "1"
+    )
     assert r.code == 1 and "frame 2 (" in r.err and len(r.err.strip().splitlines()) == 1
     assert not (serial / "again_0002.sdf").exists() and not (serial / "again_0003.sdf").exists()
 
@@ -166,7 +177,9 @@ def test_frame_key_keys_the_streams(example_png):
     a = specsource.Job(example_png, rays=2000, seed=2, frame_key=7)
     b = specsource.Job(example_png, rays=2000, seed=2)
     assert a.frame == 7 and b.frame == 0
-    assert next(a.rays(0, 100)).to_records().tobytes() != next(b.rays(0, 100)).to_records().tobytes()
+    assert (
+        next(a.rays(0, 100)).to_records().tobytes() != next(b.rays(0, 100)).to_records().tobytes()
+    )
 
 
 def test_scheduler_values():
@@ -178,12 +191,20 @@ def test_scheduler_values():
             parse_scheduler(bad)
 
 
-def test_without_dask_a_distributed_scheduler_is_a_one_line_error(cli, tmp_path, monkeypatch, example_png):
+def test_without_dask_a_distributed_scheduler_is_a_one_line_error(
+    cli, tmp_path, monkeypatch, example_png
+):
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed → ImportError
-    r = cli("convert", example_png, "-o", tmp_path / "o.sdf", "--rays", "1000", "--scheduler", "local:2")
+    r = cli(
+        "convert", example_png, "-o", tmp_path / "o.sdf", "--rays", "1000", "--scheduler", "local:2"
+    )
     assert r.code == 2
     lines = r.err.strip().splitlines()
-    assert len(lines) == 1 and "pip install 'specsource[dask]'" in lines[0] and "--scheduler" in lines[0]
+    assert (
+        len(lines) == 1
+        and "pip install 'specsource[dask]'" in lines[0]
+        and "--scheduler" in lines[0]
+    )
     assert list(tmp_path.iterdir()) == []
 
 

@@ -86,7 +86,9 @@ class RangeTotals:
     nbytes: int = 0
 
 
-def range_writer(path: str | os.PathLike[str], format: str | None = None, **kwargs: Any) -> RayWriter:
+def range_writer(
+    path: str | os.PathLike[str], format: str | None = None, **kwargs: Any
+) -> RayWriter:
     """A writer of ``format`` that encodes ranges of ``path`` and opens no file.
 
     Parameters
@@ -268,7 +270,9 @@ def absorb(writer: RayWriter, ranges: Sequence[RangeTotals]) -> None:
             if r.wl_distinct is None:
                 w._wl_distinct = None
             elif len(r.wl_distinct):
-                w._wl_distinct = _merge_distinct(w._wl_distinct, r.wl_distinct, MAX_LISTED_WAVELENGTHS)
+                w._wl_distinct = _merge_distinct(
+                    w._wl_distinct, r.wl_distinct, MAX_LISTED_WAVELENGTHS
+                )
 
 
 def temp_path(writer: RayWriter) -> Path:

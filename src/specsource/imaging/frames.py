@@ -162,7 +162,7 @@ def expand_sequence(pattern: str | os.PathLike[str]) -> list[tuple[int, Path]]:
     m = _PRINTF.search(p.name)
     if m is not None and not _GLOB.search(text):
         width = m.group(1)
-        digits = r"\d+" if not width else r"\d{%d,}" % int(width)
+        digits = r"\d+" if not width else rf"\d{{{int(width)},}}"
         rx = re.compile(
             re.escape(p.name[: m.start()]) + f"({digits})" + re.escape(p.name[m.end() :]) + "$"
         )
@@ -174,7 +174,8 @@ def expand_sequence(pattern: str | os.PathLike[str]) -> list[tuple[int, Path]]:
                     n = int(hit.group(1))
                     if n in found:
                         raise OptionError(
-                            "IMAGE", f"{found[n].name} and {entry.name} are both frame {n} of {text}"
+                            "IMAGE",
+                            f"{found[n].name} and {entry.name} are both frame {n} of {text}",
                         )
                     found[n] = entry
         if not found:

@@ -200,7 +200,9 @@ def _check_output(spec: FrameSpec, config: ConvertConfig) -> str:
 
     fmt = infer_format(spec.output, config.format)
     if not spec.output.parent.is_dir():
-        raise OptionError("--output", f"{spec.output}: directory {spec.output.parent} does not exist")
+        raise OptionError(
+            "--output", f"{spec.output}: directory {spec.output.parent} does not exist"
+        )
     check_output(spec.output, sidecar=sidecar_path(spec.output), protect=(spec.source,))
     return fmt
 
@@ -283,7 +285,9 @@ class _Run:
                 self.rays_planned += job.n_rays
                 result = job.write(spec.output)
             except SpecsourceError as exc:
-                self.done(index, FrameOutcome(spec, error=f"{spec.label}: {' '.join(str(exc).split())}"))
+                self.done(
+                    index, FrameOutcome(spec, error=f"{spec.label}: {' '.join(str(exc).split())}")
+                )
                 continue
             self.rays_done += result.n_rays
             self.done(index, FrameOutcome(spec, result=result))
@@ -306,10 +310,18 @@ class _Run:
                 index, spec = queue.pop()
                 fr = _Frame(index, spec, self.fmts[index], time.perf_counter())
                 fr.plan = client.submit(
-                    plan_frame, spec, self.config, key=f"specsource-plan-{token}-{index}", retries=self.retries
+                    plan_frame,
+                    spec,
+                    self.config,
+                    key=f"specsource-plan-{token}-{index}",
+                    retries=self.retries,
                 )
                 head = client.submit(
-                    describe, fr.plan, fr.fmt, key=f"specsource-head-{token}-{index}", retries=self.retries
+                    describe,
+                    fr.plan,
+                    fr.fmt,
+                    key=f"specsource-head-{token}-{index}",
+                    retries=self.retries,
                 )
                 fr.futures[head.key] = head
                 owner[head.key] = (index, "head", -1)
@@ -364,7 +376,9 @@ class _Run:
             raise
         return self.ordered()
 
-    def _open(self, client: Any, fr: _Frame, head: FrameHead, token: str, owner: dict[str, Any], ac: Any) -> None:
+    def _open(
+        self, client: Any, fr: _Frame, head: FrameHead, token: str, owner: dict[str, Any], ac: Any
+    ) -> None:
         """Open the frame's writer, size its file and submit its range tasks."""
         from specsource.formats import open_writer
         from specsource.formats.ranges import preallocate, temp_path
@@ -376,7 +390,14 @@ class _Run:
         def metadata(summary: Any) -> dict[str, Any]:
             inexact, max_error = _combined_match(fr)
             record, notes = client.submit(
-                finish_record, plan, str(spec.output), fr.fmt, summary, inexact, max_error, pure=False
+                finish_record,
+                plan,
+                str(spec.output),
+                fr.fmt,
+                summary,
+                inexact,
+                max_error,
+                pure=False,
             ).result()
             fr.head = FrameHead(**{**head.__dict__, "notes": notes})
             return record
@@ -469,7 +490,9 @@ def _reason(fut: Any) -> str:
     return f"{type(exc).__name__}: {text}" if not isinstance(exc, SpecsourceError) else text
 
 
-def frame_specs(source: str | Path, output: str | Path, frames: str | None = None) -> list[FrameSpec]:
+def frame_specs(
+    source: str | Path, output: str | Path, frames: str | None = None
+) -> list[FrameSpec]:
     """The frames of an input: a video's (``frames`` selects, ``A:B``), an image
     sequence's (a printf pattern or a glob; ``frames`` selects by position), or one image.
 
@@ -495,5 +518,7 @@ def frame_specs(source: str | Path, output: str | Path, frames: str | None = Non
     if frames is None:
         return [FrameSpec(src, out)]
     total = count_frames(src)
-    return [FrameSpec(src, frame_output_path(out, f, total), f) for f in parse_frame_range(frames, total)]
-
+    return [
+        FrameSpec(src, frame_output_path(out, f, total), f)
+        for f in parse_frame_range(frames, total)
+    ]

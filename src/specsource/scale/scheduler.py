@@ -69,7 +69,9 @@ def parse_scheduler(value: object) -> Scheduler:
     if not isinstance(value, str):
         if hasattr(value, "submit") and hasattr(value, "scheduler_info"):
             return Scheduler("client", client=value)
-        raise OptionError("--scheduler", f"expected a string or a distributed.Client, got {type(value).__name__}")
+        raise OptionError(
+            "--scheduler", f"expected a string or a distributed.Client, got {type(value).__name__}"
+        )
     text = value.strip()
     if m := _LOCAL.match(text):
         n = int(m.group(1))
@@ -79,7 +81,8 @@ def parse_scheduler(value: object) -> Scheduler:
     if _ADDRESS.match(text):
         return Scheduler("address", address=text)
     raise OptionError(
-        "--scheduler", f"expected threads, local:N (N worker processes) or tcp://HOST:PORT; got {value!r}"
+        "--scheduler",
+        f"expected threads, local:N (N worker processes) or tcp://HOST:PORT; got {value!r}",
     )
 
 
@@ -87,7 +90,9 @@ def _require_distributed() -> Any:
     try:
         import distributed
     except ImportError:
-        raise OptionError("--scheduler", f"a distributed scheduler needs Dask: {INSTALL_HINT}") from None
+        raise OptionError(
+            "--scheduler", f"a distributed scheduler needs Dask: {INSTALL_HINT}"
+        ) from None
     return distributed
 
 
@@ -127,7 +132,10 @@ def connect(scheduler: Scheduler, *, announce: bool = True) -> Iterator[Any]:
             client = distributed.Client(cluster)
             try:
                 if announce:
-                    print(f"dask: {scheduler.workers} workers, dashboard {client.dashboard_link}", file=sys.stderr)
+                    print(
+                        f"dask: {scheduler.workers} workers, dashboard {client.dashboard_link}",
+                        file=sys.stderr,
+                    )
                 yield client
             finally:
                 client.close()
@@ -137,7 +145,9 @@ def connect(scheduler: Scheduler, *, announce: bool = True) -> Iterator[Any]:
     try:
         client = distributed.Client(scheduler.address, timeout="20s")
     except OSError as exc:
-        raise OptionError("--scheduler", f"cannot reach the scheduler at {scheduler.address}: {exc}") from None
+        raise OptionError(
+            "--scheduler", f"cannot reach the scheduler at {scheduler.address}: {exc}"
+        ) from None
     try:
         yield client
     finally:
