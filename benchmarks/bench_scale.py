@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import sys
 import tempfile
 import time
@@ -138,6 +139,7 @@ def main(argv: list[str] | None = None) -> int:
                 threads_per_worker=1,
                 dashboard_address=None,
                 silence_logs=40,
+                env={"SPECSOURCE_THREADS": str(max(1, (os.cpu_count() or 1) // args.workers))},
             ) as cluster,
             distributed.Client(cluster) as client,
         ):

@@ -8,8 +8,6 @@ import numpy as np
 import pytest
 from scalekit import H, W, write_exr
 
-pytest.importorskip("distributed")
-
 
 @pytest.fixture(autouse=True)
 def _fixed_date(monkeypatch):

@@ -13,6 +13,8 @@ import time
 import pytest
 from scalekit import leftovers, no_dask_env, sha
 
+pytest.importorskip("distributed")
+
 ARGS = ["--rays", "3000", "--seed", "11", "--chunk-rays", "250"]
 
 
