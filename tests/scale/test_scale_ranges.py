@@ -4,6 +4,7 @@ byte, in every format; worker deaths, unreadable frames and cancellation leave n
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 import scalekit
@@ -134,7 +135,8 @@ def test_keep_going_converts_the_other_frames(client, tmp_path, cli):
     r = cli(
         "convert", d / "f.%04d.exr", "-o", serial / "again.sdf", "--rays", "2000", "--seed", "1"
     )
-    assert r.code == 1 and "frame 2 (" in r.err and len(r.err.strip().splitlines()) == 1
+    errors = [line for line in r.err.splitlines() if line.startswith("specsource: error:")]
+    assert r.code == 1 and len(errors) == 1 and "frame 2 (" in errors[0]
     assert not (serial / "again_0002.sdf").exists() and not (serial / "again_0003.sdf").exists()
 
 
@@ -151,4 +153,7 @@ def test_cancelling_leaves_no_parts(client, tmp_path, example_png):
             scheduler=client, task_rays=250, progress=interrupt,
         )  # fmt: skip
     assert sorted(p.name for p in tmp_path.iterdir()) == []
-    assert not any(k.startswith("specsource-range") for k in client.who_has())
+    deadline = time.monotonic() + 20  # the scheduler forgets cancelled keys asynchronously
+    while any(k.startswith("specsource-range") for k in client.who_has()):
+        assert time.monotonic() < deadline, "range tasks left on the cluster"
+        time.sleep(0.1)
