@@ -8,6 +8,7 @@ deferred import.
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -35,6 +36,7 @@ def _resolve(name: str) -> str | None:
     return name or None
 
 
+@functools.cache
 def import_graph() -> dict[str, set[str]]:
     """Module → the specsource modules it imports (anywhere in its body)."""
     graph: dict[str, set[str]] = {m: set() for m in MODULES}

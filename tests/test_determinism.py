@@ -62,7 +62,14 @@ def _runs(n: int) -> list[tuple[int, int]]:
     return runs + ([(2, 1)] if n <= 64 else [])
 
 
-@pytest.mark.parametrize(("kind", "n"), SIZES)
+#: The sizes of the default run (a chunk boundary and one past it, each kind); CI runs all.
+_DEFAULT_SIZES = {("continuous", 1), ("continuous", 1001), ("bands", 1001), ("random", 1000)}
+
+
+@pytest.mark.parametrize(
+    ("kind", "n"),
+    [s if s in _DEFAULT_SIZES else pytest.param(*s, marks=pytest.mark.slow) for s in SIZES],
+)
 def test_bytes_do_not_depend_on_chunks_or_threads(cli, monkeypatch, tmp_path, kind, n):
     _same_bytes(cli, monkeypatch, tmp_path, [*KINDS[kind], *CROP, "--rays", n], n, _runs(n))
 
@@ -77,6 +84,7 @@ def test_rgb3_bytes_do_not_depend_on_chunks_or_threads(cli, monkeypatch, tmp_pat
     _same_bytes(cli, monkeypatch, tmp_path, args, n, _runs(n))
 
 
+@pytest.mark.slow
 def test_150k_rays_in_chunks_of_1000_are_the_default_file(cli, monkeypatch, tmp_path):
     """The issue's case, scaled to the default run (the 1.5 M one is slow)."""
     args = ["--rays", 150_000]

@@ -270,7 +270,10 @@ def test_the_documents_hold_commands_and_every_one_is_run_or_skipped_for_a_reaso
                     assert (REPO / word).exists(), f"{c}: {word} is not in the repository"
 
 
-DEFAULT_DOCS = sorted({c.document for c in ALL if in_default_run(c)})
+DEFAULT_DOCS = [
+    d if d == "walkthrough.md" else pytest.param(d, marks=pytest.mark.slow)
+    for d in sorted({c.document for c in ALL if in_default_run(c)})
+]
 
 
 @pytest.mark.parametrize("document", DEFAULT_DOCS)

@@ -207,8 +207,8 @@ def test_fixtures_convert_cleanly(cli, tmp_path):
 
 @pytest.mark.usefixtures("small_budget")
 def test_fuzz_corpus_quick(cli, tmp_path):
-    tally = _fuzz(cli, tmp_path, 3)
-    assert sum(tally.values()) == 2 * 3 * 18
+    tally = _fuzz(cli, tmp_path, 1)
+    assert sum(tally.values()) == 2 * 1 * 18
     assert tally["ok"] > 0 and tally["error"] > 0
 
 
@@ -219,6 +219,7 @@ def test_fuzz_corpus_full(cli, tmp_path):
     assert tally["ok"] > 0 and tally["error"] > 0
 
 
+@pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
     reason="libpng prints 'libpng error: ...' on file descriptor 2 itself (OpenImageIO's PNG "

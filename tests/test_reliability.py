@@ -65,7 +65,11 @@ def leftovers(folder: Path) -> list[str]:
 
 # --------------------------------------------------------------------------- signals
 
-_STOPPING = [sig for sig in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT") if hasattr(signal, sig)]
+_STOPPING = [
+    sig if sig == "SIGTERM" else pytest.param(sig, marks=pytest.mark.slow)
+    for sig in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT")
+    if hasattr(signal, sig)
+]
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")

@@ -58,7 +58,10 @@ def test_convert_writes_every_format(cli, small_png, tmp_path, suffix, fmt):
     assert side["n_rays"] == report["n_rays"]
 
 
-@pytest.mark.parametrize("mode", [["--mode", "rgb3"], ["--bands", "8"], ["--continuous"]])
+@pytest.mark.parametrize(
+    "mode",
+    [["--mode", "rgb3"], ["--bands", "8"], pytest.param(["--continuous"], marks=pytest.mark.slow)],
+)
 def test_same_seed_gives_byte_identical_files_whatever_the_chunk_size(cli, small_png, tmp_path, mode):
     for suffix in (".sdf", ".txt", ".npy"):
         a, b, c = (tmp_path / f"{name}{suffix}" for name in "abc")

@@ -305,6 +305,7 @@ def test_output_does_not_depend_on_chunking_or_threads():
     assert run(5000, 3) == ref
 
 
+@pytest.mark.slow
 def test_auto_bands_fit_the_scene():
     """Smooth emission spectra need few bands; a line-spectrum illuminant needs many more."""
     rgb = two_patches(*COLOURS["sRGB"])
@@ -338,7 +339,7 @@ def test_auto_bands_grey_needs_fewer_than_saturated_and_meets_its_tolerance():
     assert np.average(errors, weights=powers) == pytest.approx(auto.error, abs=2e-3)
 
 
-@pytest.mark.parametrize("bands", [None, 16])
+@pytest.mark.parametrize("bands", [None, pytest.param(16, marks=pytest.mark.slow)])
 def test_chunks_of_one_block_seven_blocks_or_the_whole_image_give_the_same_rays(bands):
     """Chunk sizes in blocks (64 x 64 pixels): one block's rays, seven blocks' rays, everything."""
     rgb = np.random.default_rng(4).uniform(0, 1, (130, 260, 3))  # 3 x 5 blocks

@@ -18,6 +18,7 @@ pytest.importorskip("distributed")
 ARGS = ["--rays", "3000", "--seed", "11", "--chunk-rays", "250"]
 
 
+@pytest.mark.slow
 def test_video_frames_on_local2_equal_the_serial_files(cli, video, tmp_path):
     (tmp_path / "serial").mkdir()
     (tmp_path / "dask").mkdir()
@@ -37,6 +38,7 @@ def test_video_frames_on_local2_equal_the_serial_files(cli, video, tmp_path):
     assert not leftovers(tmp_path / "dask")
 
 
+@pytest.mark.slow
 def test_exr_sequence_on_local2_equals_the_serial_files(cli, exr_sequence, tmp_path):
     for sub in ("serial", "dask", "glob"):
         (tmp_path / sub).mkdir()

@@ -16,6 +16,9 @@ from specsource.scale import FrameSpec, convert_frames
 
 pytest.importorskip("distributed")
 
+#: Every test here runs on a LocalCluster of 2 workers (seconds each): CI runs them with -m slow.
+pytestmark = pytest.mark.slow
+
 EXAMPLE = "data/examples/colorchecker.png"
 
 #: output name → job options (small: ~8 000 rays, chunks of 250, ranges of 1 000 → ≥ 8 tasks)
@@ -44,7 +47,10 @@ def _record(path):
 
 
 @pytest.mark.filterwarnings("ignore::specsource.errors.SpecsourceWarning")
-@pytest.mark.parametrize("name", sorted(CASES))
+@pytest.mark.parametrize(
+    "name",
+    sorted(CASES),
+)
 def test_one_frame_in_eight_or_more_range_tasks_equals_the_serial_file(
     name, client, tmp_path, example_png
 ):

@@ -44,8 +44,8 @@ def _xyz_rel(a, b):
 CASES = [
     ("jakob2019", "emission", {}, TOL),
     ("jakob2019", "reflectance", {}, TOL),
-    ("jakob2019", "reflectance", {"illuminant": "A"}, TOL),
-    ("jakob2019", "reflectance", {"dark": "table"}, TOL),
+    pytest.param("jakob2019", "reflectance", {"illuminant": "A"}, TOL, marks=pytest.mark.slow),
+    pytest.param("jakob2019", "reflectance", {"dark": "table"}, TOL, marks=pytest.mark.slow),
     ("jakob2019", "emission", {"refine": 1}, 1e-12),
     ("mallett2019", "emission", {}, 1e-12),
     ("smits1999", "emission", {}, 1e-12),
