@@ -54,6 +54,8 @@ SKIPPED: list[tuple[str, str]] = [
         "re-formats the report.json of the full settings grid (the skipped command above it)",
     ),
     (r"specsource bench -o report\.md", "the full settings grid: 147 settings, ~10 min"),
+    (r"specsource bench --quick", "the quick grid: tests/bench/test_quick.py runs it (slow run)"),
+    (r"specsource bench --modes", "a sub-grid of the benchmark (minutes of measurement)"),
 ]
 
 #: Commands that need optiland (real optical systems): run under -m slow where it imports.
