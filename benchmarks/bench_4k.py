@@ -183,11 +183,17 @@ _STAGED = textwrap.dedent(
 )
 
 
-def _child(code: str, *args: str, timeout: float | None = None) -> tuple[dict[str, Any], float, str]:
+def _child(
+    code: str, *args: str, timeout: float | None = None
+) -> tuple[dict[str, Any], float, str]:
     """Run ``code`` in a fresh interpreter: its last stdout line as JSON, wall seconds, stdout."""
     t = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-c", code, *args], capture_output=True, text=True, check=False, timeout=timeout
+        [sys.executable, "-c", code, *args],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=timeout,
     )
     wall = time.perf_counter() - t
     if proc.returncode != 0:
@@ -237,7 +243,9 @@ def run(
     )
     report = json.loads(dry_out) if dry_out.strip() else {}
     say(f"  {dry_wall:.2f} s")
-    cases: list[tuple[str, dict[str, Any]]] = [(f"spectral --rays {n}", {"rays": n, "seed": 1}) for n in rays]
+    cases: list[tuple[str, dict[str, Any]]] = [
+        (f"spectral --rays {n}", {"rays": n, "seed": 1}) for n in rays
+    ]
     if rgb3:
         sizes, _, _ = _child(_RGB3_SIZE, str(image), json.dumps(rays))
         seen: set[int] = set()
@@ -245,13 +253,17 @@ def run(
             m = int(sizes[str(n)])
             if m not in seen:
                 seen.add(m)
-                cases.append((f"rgb3 --rays-per-pixel {m}", {"mode": "rgb3", "rays_per_pixel": m, "seed": 1}))
+                cases.append(
+                    (f"rgb3 --rays-per-pixel {m}", {"mode": "rgb3", "rays_per_pixel": m, "seed": 1})
+                )
     rows = []
     for label, options in cases:
         say(f"{label} -> .sdf")
         r, wall, _ = _child(_STAGED, str(image), str(work / "rays.sdf"), json.dumps(options))
         r |= {"case": label, "process_s": wall}
-        say(f"  {r['n_rays']} rays, {wall:.1f} s, estimate {r['estimate_s']:.1f} s, peak {r['peak_mb']:.0f} MB")
+        say(
+            f"  {r['n_rays']} rays, {wall:.1f} s, estimate {r['estimate_s']:.1f} s, peak {r['peak_mb']:.0f} MB"
+        )
         rows.append(r)
     from specsource.bench.machine import describe_machine, machine_line
 
@@ -259,8 +271,12 @@ def run(
         "machine": machine_line(describe_machine()),
         "image": {"path": str(image), "bytes": image.stat().st_size},
         "floor": floor | {"process_s": floor_wall, "repeat": len(floors)},
-        "dry_run": dry | {"process_s": dry_wall, "estimated_seconds": report.get("estimated_seconds"),
-                          "n_rays": report.get("n_rays")},
+        "dry_run": dry
+        | {
+            "process_s": dry_wall,
+            "estimated_seconds": report.get("estimated_seconds"),
+            "n_rays": report.get("n_rays"),
+        },
         "rows": rows,
     }
 
@@ -312,13 +328,19 @@ def markdown(res: dict[str, Any], width: int, height: int) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Command line: see the module docstring."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="640 × 360 and --rays 2000 200000 (a smoke test)")
+    ap.add_argument(
+        "--quick", action="store_true", help="640 × 360 and --rays 2000 200000 (a smoke test)"
+    )
     ap.add_argument("--rays", type=int, nargs="+", help="ray counts of the staged cases")
-    ap.add_argument("--size", type=int, nargs=2, metavar=("W", "H"), help="frame size (default 3840 2160)")
+    ap.add_argument(
+        "--size", type=int, nargs=2, metavar=("W", "H"), help="frame size (default 3840 2160)"
+    )
     ap.add_argument("--image", type=Path, help="use this EXR instead of the synthetic frame")
     ap.add_argument("--no-rgb3", action="store_true", help="skip the rgb3 cases")
     ap.add_argument("--json", type=Path, help="also write the results as JSON")
-    ap.add_argument("--floor-repeat", type=int, default=3, help="runs of the floor, best kept (default 3)")
+    ap.add_argument(
+        "--floor-repeat", type=int, default=3, help="runs of the floor, best kept (default 3)"
+    )
     args = ap.parse_args(argv)
     width, height = args.size or ((640, 360) if args.quick else (3840, 2160))
     rays = args.rays or ([2000, 200_000] if args.quick else [2000, 20_000_000])

@@ -78,7 +78,9 @@ _IMPORT = textwrap.dedent(
 
 
 def _run(code: str, *args: str) -> dict:
-    proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, check=False
+    )
     if proc.returncode != 0:
         raise SystemExit(f"benchmark child failed:\n{proc.stderr}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -127,7 +129,10 @@ def bench(cases: list[tuple[str, int, dict]], repeat: int) -> dict:
             nbytes = out.stat().st_size
             out.unlink()
             base = min(
-                (_run(_NUMPY_WRITE, str(Path(tmp) / "base.bin"), str(nbytes)) for _ in range(repeat)),
+                (
+                    _run(_NUMPY_WRITE, str(Path(tmp) / "base.bin"), str(nbytes))
+                    for _ in range(repeat)
+                ),
                 key=lambda b: b["seconds"],
             )
             (Path(tmp) / "base.bin").unlink()
@@ -172,15 +177,25 @@ def markdown(result: dict) -> str:
             f"{r['peak_mb']:.0f} |"
         )
     lines.append("")
-    lines.append("× rgb3 time is per ray: the spectral case's seconds per ray over rgb3's, same format, same run.")
+    lines.append(
+        "× rgb3 time is per ray: the spectral case's seconds per ray over rgb3's, same format, same run."
+    )
     return "\n".join(lines)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=2, help="runs per case (best kept)")
-    parser.add_argument("--large", action="store_true", help="add 1500 rays/pixel to Zemax (about 28 M rays, 0.9 GB)")
-    parser.add_argument("--spectral", action="store_true", help="add the spectral cases (31 bands, continuous) per format")
+    parser.add_argument(
+        "--large",
+        action="store_true",
+        help="add 1500 rays/pixel to Zemax (about 28 M rays, 0.9 GB)",
+    )
+    parser.add_argument(
+        "--spectral",
+        action="store_true",
+        help="add the spectral cases (31 bands, continuous) per format",
+    )
     parser.add_argument("--json", type=Path, help="also write the results as JSON")
     args = parser.parse_args()
     cases: list[tuple[str, int, dict]] = [(".sdf", 150, {}), (".txt", 150, {})]

@@ -41,7 +41,9 @@ def _gradient_4k(path: Path) -> Path:
     from PIL import Image
 
     y, x = np.mgrid[0:2160, 0:3840]
-    rgb = np.stack([x * 255 // 3839, y * 255 // 2159, (x + y) * 255 // 5998], axis=2).astype(np.uint8)
+    rgb = np.stack([x * 255 // 3839, y * 255 // 2159, (x + y) * 255 // 5998], axis=2).astype(
+        np.uint8
+    )
     Image.fromarray(rgb).save(path)
     return path
 
@@ -108,7 +110,9 @@ def _compile_cost() -> dict[str, float]:
     with tempfile.TemporaryDirectory() as cache:
         env = os.environ | {"NUMBA_CACHE_DIR": cache, "PYTHONPATH": str(REPO / "src")}
         for label in ("cold_cache_s", "warm_cache_s"):
-            r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+            r = subprocess.run(
+                [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+            )
             out[label] = float(r.stdout.strip().splitlines()[-1])
     out["compile_s"] = out["cold_cache_s"] - out["warm_cache_s"]
     return out
@@ -118,7 +122,9 @@ def main() -> None:
     """Run the cases and print a table (and optionally JSON)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--4k", dest="uhd", action="store_true", help="also a generated 3840 x 2160 image")
+    ap.add_argument(
+        "--4k", dest="uhd", action="store_true", help="also a generated 3840 x 2160 image"
+    )
     ap.add_argument("--compile", action="store_true", help="measure the numba compile cost")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
@@ -154,7 +160,9 @@ def main() -> None:
         if res["options"].get("mode") != "rgb3":
             ratio = by_image[res["image"]] / res["generate_rays_per_s"]
             res["x_rgb3_time_per_ray"] = ratio
-            print(f"{res['image']:<16} {json.dumps(res['options']):<44} spectral ray = {ratio:.2f} x rgb3 ray")
+            print(
+                f"{res['image']:<16} {json.dumps(res['options']):<44} spectral ray = {ratio:.2f} x rgb3 ray"
+            )
     if args.compile:
         results["compile"] = _compile_cost()
         print("numba:", results["compile"])

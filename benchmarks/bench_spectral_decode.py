@@ -140,8 +140,14 @@ def main(argv: list[str]) -> None:
         folder = Path(args.dir) if args.dir and args.keep else Path(tmp)
         files = {}
         for name, write in (
-            ("ENVI BIL float32", lambda p: write_envi(p / "cube_bil.hdr", width, height, wl, "bil")),
-            ("ENVI BSQ float32", lambda p: write_envi(p / "cube_bsq.hdr", width, height, wl, "bsq")),
+            (
+                "ENVI BIL float32",
+                lambda p: write_envi(p / "cube_bil.hdr", width, height, wl, "bil"),
+            ),
+            (
+                "ENVI BSQ float32",
+                lambda p: write_envi(p / "cube_bsq.hdr", width, height, wl, "bsq"),
+            ),
             ("EXR zip float32", lambda p: write_exr(p / "cube.exr", width, height, wl)),
         ):
             if args.only and not name.lower().startswith(args.only):

@@ -13,10 +13,18 @@ def test_defaults_are_the_manuals_wizard():
     scene = cfg.scene.resolve(150, 100)
     assert (scene.width_mm, scene.height_mm) == (3000, 2000)
     assert scene.origin_mm == (0, 0, -10000)
-    assert (cfg.target.shape, cfg.target.radius_mm, cfg.target.center_mm) == ("circle", 50, (0, 0, 8))
+    assert (cfg.target.shape, cfg.target.radius_mm, cfg.target.center_mm) == (
+        "circle",
+        50,
+        (0, 0, 8),
+    )
     assert cfg.rgb3.wavelengths_nm == (611, 549, 464)
     assert cfg.rgb3.weights == (1, 1, 1)
-    assert (cfg.rgb3.luminance_scale, cfg.rgb3.luminance_gamma, cfg.rgb3.luminance_offset) == (1, 1, 0)
+    assert (cfg.rgb3.luminance_scale, cfg.rgb3.luminance_gamma, cfg.rgb3.luminance_offset) == (
+        1,
+        1,
+        0,
+    )
 
 
 def test_one_scene_side_gives_square_pixels():
@@ -38,8 +46,14 @@ def test_triples_from_text_or_lists():
     [
         ({"rays-per-pixel": 0}, "--rays-per-pixel: expected a positive number, got 0"),
         ({"rays-per-pixel": 2.5}, "--rays-per-pixel: expected a whole number, got 2.5"),
-        ({"wavelengths-nm": "611,549"}, "--wavelengths-nm: expected three comma-separated numbers, got '611,549'"),
-        ({"wavelengths-nm": "0.611,0.549,0.464"}, "--wavelengths-nm: expected wavelengths in nm between 100 and 20000"),
+        (
+            {"wavelengths-nm": "611,549"},
+            "--wavelengths-nm: expected three comma-separated numbers, got '611,549'",
+        ),
+        (
+            {"wavelengths-nm": "0.611,0.549,0.464"},
+            "--wavelengths-nm: expected wavelengths in nm between 100 and 20000",
+        ),
         ({"weights": "1,-1,1"}, "--weights: expected non-negative weights, got (1.0, -1.0, 1.0)"),
         ({"mode": "cmyk"}, "--mode: expected one of spectral, rgb3, got 'cmyk'"),
         ({"seed": -1}, "--seed: expected a non-negative whole number, got -1"),
@@ -61,8 +75,10 @@ def test_bad_options_name_the_option(options, message):
 
 def test_toml_keys_mirror_option_names(tmp_path):
     p = tmp_path / "job.toml"
-    p.write_text('mode = "rgb3"\nscene-width = 1200.0\nscene-origin = [0, 0, -5000]\nrays-per-pixel = 7\ntarget = "rectangle"\n'
-                 "target-width = 30\ntarget-height = 20\n")
+    p.write_text(
+        'mode = "rgb3"\nscene-width = 1200.0\nscene-origin = [0, 0, -5000]\nrays-per-pixel = 7\ntarget = "rectangle"\n'
+        "target-width = 30\ntarget-height = 20\n"
+    )
     cfg = build_config(load_toml(p))
     assert cfg.scene.width_mm == 1200 and cfg.scene.origin_mm == (0, 0, -5000)
     assert cfg.rgb3.rays_per_pixel == 7
@@ -82,7 +98,14 @@ def test_bad_toml_files(tmp_path):
 def test_to_dict_round_trips_through_build_config():
     for options in (
         {"mode": "rgb3", "scene-width": 100, "target-radius": 4, "seed": 9, "rays-per-pixel": 3},
-        {"scene-width": 100, "seed": 9, "rays": 500, "bands": "auto", "tolerance": 0.02, "units": "photometric"},
+        {
+            "scene-width": 100,
+            "seed": 9,
+            "rays": 500,
+            "bands": "auto",
+            "tolerance": 0.02,
+            "units": "photometric",
+        },
         {"bands": 31, "method": "mallett2019", "crop": "1,2,3,4", "sampler": "random"},
     ):
         cfg = build_config(options)
@@ -120,7 +143,14 @@ def test_each_stage_gets_only_its_own_options():
         g: {f.name for f in dataclasses.fields(getattr(cfg, g))}
         for g in ("image", "colour", "upsampling", "budget", "wavelengths", "sampling")
     }
-    assert fields["colour"] == {"colourspace", "working_space", "nan", "gamut", "white_luminance", "exposure"}
+    assert fields["colour"] == {
+        "colourspace",
+        "working_space",
+        "nan",
+        "gamut",
+        "white_luminance",
+        "exposure",
+    }
     assert fields["upsampling"] == {"method", "refine", "interpretation", "illuminant"}
     assert fields["budget"] == {"rays_per_pixel", "rays", "min_rays_per_pixel"}
     assert fields["wavelengths"] == {"bands", "tolerance", "range_nm"}
@@ -132,18 +162,36 @@ def test_each_stage_gets_only_its_own_options():
 @pytest.mark.parametrize(
     ("options", "message"),
     [
-        ({"weights": "1,1,1"}, "--weights: applies to --mode rgb3 only (this job is --mode spectral)"),
-        ({"mode": "rgb3", "bands": 8}, "--bands: applies to --mode spectral only (this job is --mode rgb3)"),
-        ({"bands": 8, "continuous": True}, "--continuous: give --bands N, --bands auto or --continuous, not two"),
+        (
+            {"weights": "1,1,1"},
+            "--weights: applies to --mode rgb3 only (this job is --mode spectral)",
+        ),
+        (
+            {"mode": "rgb3", "bands": 8},
+            "--bands: applies to --mode spectral only (this job is --mode rgb3)",
+        ),
+        (
+            {"bands": 8, "continuous": True},
+            "--continuous: give --bands N, --bands auto or --continuous, not two",
+        ),
         ({"bands": 8, "tolerance": 0.1}, "--tolerance: applies to --bands auto only"),
         ({"bands": 0}, "--bands: expected a positive number, got 0"),
         ({"rays": 10, "rays-per-pixel": 3}, "--rays: give --rays or --rays-per-pixel, not both"),
-        ({"wavelength-range": "300,900"}, "--wavelength-range: expected MIN < MAX within 360-830 nm, got 300,900"),
-        ({"wavelength-range": "500"}, "--wavelength-range: expected two comma-separated numbers MIN,MAX"),
+        (
+            {"wavelength-range": "300,900"},
+            "--wavelength-range: expected MIN < MAX within 360-830 nm, got 300,900",
+        ),
+        (
+            {"wavelength-range": "500"},
+            "--wavelength-range: expected two comma-separated numbers MIN,MAX",
+        ),
         ({"sampler": "sobol"}, "--sampler: expected one of stratified, random, got 'sobol'"),
         ({"illuminant": "A"}, "--illuminant: applies to --interpretation reflectance only"),
         ({"units": "lux"}, "--units: expected one of radiometric, photometric, got 'lux'"),
-        ({"mode": "rgb3", "units": "photometric"}, "--units: rgb3 mode writes radiometric units only"),
+        (
+            {"mode": "rgb3", "units": "photometric"},
+            "--units: rgb3 mode writes radiometric units only",
+        ),
         ({"crop": "0,0,10"}, "--crop: expected X,Y,W,H in pixels"),
         ({"crop": "0,0,10,0"}, "--crop: expected X,Y >= 0 and W,H > 0"),
     ],

@@ -47,7 +47,14 @@ def _same_bytes(cli, monkeypatch, tmp_path, args, n_rays, runs) -> None:
 
     assert len(read_rays(tmp_path / "ref.sdf")) == n_rays
     for threads, chunk in runs:
-        got = _convert(cli, monkeypatch, tmp_path / f"t{threads}c{chunk}.sdf", *args, threads=threads, chunk=chunk)
+        got = _convert(
+            cli,
+            monkeypatch,
+            tmp_path / f"t{threads}c{chunk}.sdf",
+            *args,
+            threads=threads,
+            chunk=chunk,
+        )
         assert got == reference, (threads, chunk)
 
 
@@ -119,7 +126,9 @@ def test_without_source_date_epoch_the_tm25_date_is_now(cli, monkeypatch, tmp_pa
     before = datetime.now(UTC).replace(microsecond=0)
     out = tmp_path / "now.tm25ray"
     _convert(cli, monkeypatch, out, "--rays", 100, threads=1, chunk=None)
-    stamped = datetime.strptime(out.read_bytes()[28:56].rstrip(b"\0").decode(), "%Y-%m-%dT%H:%M:%SZ")
+    stamped = datetime.strptime(
+        out.read_bytes()[28:56].rstrip(b"\0").decode(), "%Y-%m-%dT%H:%M:%SZ"
+    )
     assert before <= stamped.replace(tzinfo=UTC) <= datetime.now(UTC)
     created = json.loads(out.with_name("now.tm25ray.json").read_text())["created"]
     assert before <= datetime.fromisoformat(created) <= datetime.now(UTC)

@@ -216,7 +216,13 @@ def _repo_copy(tmp_path: Path) -> Path:
         REPO,
         root,
         ignore=shutil.ignore_patterns(
-            ".git", ".venv", "__pycache__", "*.egg-info", ".mypy_cache", ".ruff_cache", ".pytest_cache"
+            ".git",
+            ".venv",
+            "__pycache__",
+            "*.egg-info",
+            ".mypy_cache",
+            ".ruff_cache",
+            ".pytest_cache",
         ),
     )
     return root
@@ -238,7 +244,9 @@ def run_documented(c: Command, cwd: Path, *, shrink: bool, timeout: float = 600)
         argv, extra = _argv(shlex.split(part, comments=True))
         if shrink:
             argv = _shrunk(argv)
-        run_env = env | {k: (src if k == "PYTHONPATH" and v == "src" else v) for k, v in extra.items()}
+        run_env = env | {
+            k: (src if k == "PYTHONPATH" and v == "src" else v) for k, v in extra.items()
+        }
         r = subprocess.run(
             argv, cwd=cwd, env=run_env, capture_output=True, text=True, timeout=timeout, check=False
         )
@@ -304,4 +312,6 @@ def test_documented_commands_run_verbatim_and_print_what_the_document_says(docum
             continue
         _check_output(c, run_documented(c, root, shrink=False))
     if left_out:
-        pytest.skip("optiland (pip install 'specsource[verify]') not installed: " + "; ".join(left_out))
+        pytest.skip(
+            "optiland (pip install 'specsource[verify]') not installed: " + "; ".join(left_out)
+        )

@@ -83,7 +83,9 @@ def test_disk_points_are_uniform_on_the_disk():
     assert r.max() <= 7 * (1 + 1e-12)
     phi = np.arctan2(rel @ t.u_hat, rel @ t.h_hat)
     # Uniform on a disk <=> (r/R)^2 and phi uniform and independent: equal-area cells.
-    counts = np.histogram2d((r / 7) ** 2, phi, bins=[8, 8], range=[[0, 1], [-np.pi, np.pi]])[0].ravel()
+    counts = np.histogram2d((r / 7) ** 2, phi, bins=[8, 8], range=[[0, 1], [-np.pi, np.pi]])[
+        0
+    ].ravel()
     assert stats.chisquare(counts).pvalue > 1e-3
 
 
@@ -96,7 +98,14 @@ def test_a_radius_linear_in_u_would_fail_the_disk_test():
 
 
 def test_rectangle_points_are_uniform():
-    t = Target(shape="rectangle", center_mm=(0, 0, 5), normal=(0, 0, 1), up=(1, 1, 0), width_mm=4, height_mm=2)
+    t = Target(
+        shape="rectangle",
+        center_mm=(0, 0, 5),
+        normal=(0, 0, 1),
+        up=(1, 1, 0),
+        width_mm=4,
+        height_mm=2,
+    )
     rng = np.random.default_rng(4)
     p = t.sample_points_mm(rng.random(40_000), rng.random(40_000))
     rel = p - np.asarray(t.center_mm)
@@ -110,7 +119,10 @@ def test_rectangle_points_are_uniform():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"normal": (0, 0, 0)}, "--scene-normal: expected a non-zero direction vector, got (0, 0, 0)"),
+        (
+            {"normal": (0, 0, 0)},
+            "--scene-normal: expected a non-zero direction vector, got (0, 0, 0)",
+        ),
         ({"up": (0, 0, 0)}, "--scene-up: expected a non-zero direction vector, got (0, 0, 0)"),
         ({"up": (0, 0, 5)}, "--scene-up: up vector (0.0, 0.0, 5.0) is parallel to --scene-normal"),
         ({"width_mm": 0}, "--scene-width: expected a positive number (mm), got 0"),
@@ -128,7 +140,10 @@ def test_bad_scene(kwargs, message):
     ("kwargs", "message"),
     [
         ({"radius_mm": 0}, "--target-radius: expected a positive number (mm), got 0"),
-        ({"shape": "rectangle", "width_mm": 5}, "--target-height: required with --target rectangle (mm)"),
+        (
+            {"shape": "rectangle", "width_mm": 5},
+            "--target-height: required with --target rectangle (mm)",
+        ),
         (
             {"shape": "rectangle", "radius_mm": 5, "width_mm": 1, "height_mm": 1},
             "--target-radius: applies to --target circle only",
@@ -156,7 +171,11 @@ def test_target_straddling_the_scene_plane_is_refused():
     scene = Scene(origin_mm=(0, 0, 0))
     # Tilted disk of radius 50 whose centre is 10 mm in front of the plane: reaches across it.
     t = Target(center_mm=(0, 0, 10), normal=(1, 0, 0), radius_mm=50)
-    with pytest.raises(OptionError, match=r"^--target-center: the target straddles or touches the scene plane"):
+    with pytest.raises(
+        OptionError, match=r"^--target-center: the target straddles or touches the scene plane"
+    ):
         t.check_one_side_of(scene)
-    assert Target(center_mm=(0, 0, 60), normal=(1, 0, 0), radius_mm=50).check_one_side_of(scene) == 60
+    assert (
+        Target(center_mm=(0, 0, 60), normal=(1, 0, 0), radius_mm=50).check_one_side_of(scene) == 60
+    )
     assert Target(center_mm=(0, 0, -8), radius_mm=50).check_one_side_of(scene) == -8

@@ -128,7 +128,11 @@ def test_plan_then_write_equals_convert(tmp_path, monkeypatch):
     assert job.model is not None and job.linear is not None
     a = job.write(tmp_path / "a.tm25ray")
     b = specsource.convert(image, tmp_path / "b.tm25ray", rays=20000, bands=8, seed=5)
-    assert _sha(tmp_path / "a.tm25ray") == _sha(tmp_path / "b.tm25ray") == GOLDEN["spectral-bands-tm25"]
+    assert (
+        _sha(tmp_path / "a.tm25ray")
+        == _sha(tmp_path / "b.tm25ray")
+        == GOLDEN["spectral-bands-tm25"]
+    )
     assert (a.n_rays, a.total_flux) == (b.n_rays, b.total_flux)
     ra, rb = (json.loads(p.read_text()) for p in (a.sidecar, b.sidecar))
     for r in (ra, rb):

@@ -82,7 +82,9 @@ def test_allow_empty_writes_the_empty_file(cli, tmp_path):
 
 
 def test_budget_too_small_names_the_option_and_the_least_value(cli, tmp_path):
-    r = cli("convert", EXAMPLE, "-o", tmp_path / "o.sdf", "--rays-per-pixel", "0.00001", "--seed", "1")
+    r = cli(
+        "convert", EXAMPLE, "-o", tmp_path / "o.sdf", "--rays-per-pixel", "0.00001", "--seed", "1"
+    )
     assert r.code == 1
     assert _error(r) == (
         "specsource: error: --rays-per-pixel: 1e-05 gives 0 rays for 15000 lit pixels; "
@@ -94,7 +96,9 @@ def test_budget_too_small_names_the_option_and_the_least_value(cli, tmp_path):
 
 
 def test_rgb3_flux_options_giving_no_ray(tmp_path):
-    with pytest.raises(EmptyOutputError, match=r"no channel of the 15000 lit pixels has a positive flux"):
+    with pytest.raises(
+        EmptyOutputError, match=r"no channel of the 15000 lit pixels has a positive flux"
+    ):
         specsource.plan(EXAMPLE, mode="rgb3", luminance_offset=-2.0, seed=1)
 
 
@@ -104,7 +108,9 @@ def test_target_out_of_reach_is_an_error(cli, tmp_path, mode):
     # is refused as an option now: magnitudes above 1e15); a 1e-14 mm target: the spectral
     # flux per ray does; a 1e-200 mm one: the power through it is 0 W
     cases = {"rgb3": ["--scene-width", "1e15"], "spectral": ["--target-radius", "1e-14"]}
-    r = cli("convert", EXAMPLE, "-o", tmp_path / "o.txt", "--mode", mode, "--seed", "1", *cases[mode])
+    r = cli(
+        "convert", EXAMPLE, "-o", tmp_path / "o.txt", "--mode", mode, "--seed", "1", *cases[mode]
+    )
     assert r.code == 1, r.err
     line = _error(r)
     assert line.startswith("specsource: error: no ray reaches the target: a ray would carry "), line
@@ -113,7 +119,10 @@ def test_target_out_of_reach_is_an_error(cli, tmp_path, mode):
     assert _only_input(tmp_path) == []
     if mode == "spectral":
         tiny = "the 15000 lit pixels' power through it is 0 W (scene 3000 x 2000 mm, 10008 mm from"
-        with pytest.raises(EmptyOutputError, match=re.escape(tiny)), pytest.warns(SpecsourceWarning, match="make the target larger"):
+        with (
+            pytest.raises(EmptyOutputError, match=re.escape(tiny)),
+            pytest.warns(SpecsourceWarning, match="make the target larger"),
+        ):
             specsource.plan(EXAMPLE, target_radius=1e-200, seed=1)
 
 
@@ -153,7 +162,9 @@ def test_rgb3_nan_policy(cli, tmp_path):
         "pass --nan zero to set them to 0"
     )
     assert _only_input(tmp_path, "f.exr") == []
-    r = cli("convert", image, "-o", tmp_path / "o.txt", "--mode", "rgb3", "--seed", "1", "--nan", "zero")
+    r = cli(
+        "convert", image, "-o", tmp_path / "o.txt", "--mode", "rgb3", "--seed", "1", "--nan", "zero"
+    )
     assert r.code == 0, r.err
     assert "note: 2 pixels held NaN or Inf; set to 0 (--nan zero)" in r.err
     with pytest.warns(SpecsourceWarning, match="clipped to"):
@@ -179,7 +190,9 @@ def test_rgb3_float_warning_says_clipped_not_rescaled(tmp_path):
 
 def test_float32_positions_that_cannot_resolve_the_target_warn(tmp_path):
     far = {"scene_origin": (1e9, 1e9, -10000), "target_center": (1e9, 1e9, 8), "rays": 2000}
-    with pytest.warns(SpecsourceWarning, match=r"float32 positions cannot resolve the target") as rec:
+    with pytest.warns(
+        SpecsourceWarning, match=r"float32 positions cannot resolve the target"
+    ) as rec:
         job = specsource.plan(EXAMPLE, seed=1, **far)
     assert "where float32 values are 64 mm apart" in str(rec[0].message)
     assert "at most 3 distinct values across it" in str(rec[0].message)
@@ -189,7 +202,9 @@ def test_float32_positions_that_cannot_resolve_the_target_warn(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         specsource.plan(EXAMPLE, seed=1, rays=100)  # the default geometry: no warning
-        specsource.plan(EXAMPLE, seed=1, rays=100, scene_origin=(1e5, 0, -1e4), target_center=(1e5, 0, 8))
+        specsource.plan(
+            EXAMPLE, seed=1, rays=100, scene_origin=(1e5, 0, -1e4), target_center=(1e5, 0, 8)
+        )
 
 
 def test_non_square_pixels_warn(cli, tmp_path):
@@ -203,7 +218,9 @@ def test_non_square_pixels_warn(cli, tmp_path):
     ) in r.err.splitlines()
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        specsource.plan(EXAMPLE, mode="rgb3", scene_width=3000, scene_height=2000, seed=1)  # 150 x 100
+        specsource.plan(
+            EXAMPLE, mode="rgb3", scene_width=3000, scene_height=2000, seed=1
+        )  # 150 x 100
 
 
 def test_nan_applies_to_both_modes_in_the_option_table():

@@ -79,7 +79,9 @@ class Costs:
         Seconds per ray, by kind (``rgb3``, ``continuous``, ``bands``) and by format.
     """
 
-    def __init__(self, generate: Mapping[str, float] | None = None, write: Mapping[str, float] | None = None):
+    def __init__(
+        self, generate: Mapping[str, float] | None = None, write: Mapping[str, float] | None = None
+    ):
         self.generate: dict[str, float] = GENERATE_S | dict(generate or {})
         self.write: dict[str, float] = WRITE_S | dict(write or {})
 
@@ -110,7 +112,9 @@ def load_costs() -> Costs:
     return Costs(gen, wri)
 
 
-def remaining_seconds(kind: str, fmt: str, n_rays: int, n_pixels: int, costs: Costs | None = None) -> float:
+def remaining_seconds(
+    kind: str, fmt: str, n_rays: int, n_pixels: int, costs: Costs | None = None
+) -> float:
     """Seconds generation and writing will take.
 
     Parameters
@@ -137,10 +141,14 @@ def remaining_seconds(kind: str, fmt: str, n_rays: int, n_pixels: int, costs: Co
 
 def _fixed(kind: str, n_rays: int, n_pixels: int) -> float:
     """The part of the time that does not grow with the ray count (beyond ``n_pixels``)."""
-    return FIXED_S.get(kind, FIXED_S["bands"]) + min(n_pixels, n_rays) * PIXEL_S.get(kind, PIXEL_S["bands"])
+    return FIXED_S.get(kind, FIXED_S["bands"]) + min(n_pixels, n_rays) * PIXEL_S.get(
+        kind, PIXEL_S["bands"]
+    )
 
 
-def learn(kind: str, fmt: str, n_rays: int, n_pixels: int, generate_s: float, write_s: float) -> None:
+def learn(
+    kind: str, fmt: str, n_rays: int, n_pixels: int, generate_s: float, write_s: float
+) -> None:
     """Fold one conversion's measured costs into this machine's (half old, half new).
 
     Parameters

@@ -415,7 +415,9 @@ class Job:
             (_, _, w, h), rows, cols = measured_scene_window(
                 img.width, img.height, crop, cfg.image.downsample
             )
-            scene = crop_scene(scene, *(crop[2:] if crop else (img.width, img.height)), (0, 0, w, h))
+            scene = crop_scene(
+                scene, *(crop[2:] if crop else (img.width, img.height)), (0, 0, w, h)
+            )
             region = Region(scene=scene, pixels=np.zeros((rows, cols, 0), np.float32))
         elif lin is None:
             code, alpha, self._plan_notes[:] = rgb3_code_values(img, cfg.colour.nan)
@@ -675,7 +677,9 @@ class Job:
         if self.spectral:
             from specsource.sampling.spectral import SpectralGenerator
 
-            return SpectralGenerator(self.allocation, region.scene, cfg.target, seed=self.seed, frame=self.frame)
+            return SpectralGenerator(
+                self.allocation, region.scene, cfg.target, seed=self.seed, frame=self.frame
+            )
         from specsource.sampling.rgb3 import Rgb3Generator
 
         return Rgb3Generator(
@@ -834,7 +838,9 @@ class Job:
         def sidecar_record(summary: Any) -> dict[str, Any]:
             # called by the writer at close; it adds the file's name, size and SHA-256.
             # Raising here aborts the write: nothing is left under the output's name.
-            note = dropped_rays(self.n_rays, summary.n_rays, output, allow_empty=self.config.allow_empty)
+            note = dropped_rays(
+                self.n_rays, summary.n_rays, output, allow_empty=self.config.allow_empty
+            )
             dropped[:] = [] if note is None else [note]
             return self.sidecar_record(output, fmt, summary)
 
@@ -866,9 +872,13 @@ class Job:
         """The writer's options for a file of format ``fmt`` (:func:`~specsource.formats.open_writer`
         keywords besides the path, ``metadata`` and ``protect``)."""
         cfg, img = self.config, self.image
-        description = cfg.description or f"specsource {__version__} {cfg.mode}: {Path(img.path).name}"
+        description = (
+            cfg.description or f"specsource {__version__} {cfg.mode}: {Path(img.path).name}"
+        )
         options: dict[str, Any] = {"description": description, "units": cfg.units}
-        if fmt == "tm25":  # the TM-25 header records the wavelengths and its text fields the provenance
+        if (
+            fmt == "tm25"
+        ):  # the TM-25 header records the wavelengths and its text fields the provenance
             options |= {
                 "wavelengths_nm": self.wavelengths_nm,
                 "data_reference": str(img.path),
@@ -941,4 +951,3 @@ def _wavelength_record(per_wavelength: dict[float, int], summary: Any) -> dict[s
     if getattr(summary, "wavelengths_complete", False):
         return {"distinct_nm": wl}
     return {"min_nm": min(wl) if wl else None, "max_nm": max(wl) if wl else None}
-

@@ -212,7 +212,9 @@ def check_spectral_plan(
         if lit == 0:
             raise _no_lit_pixel(path, int(np.size(counts)), cropped)
         if not info.power_W > 0:
-            raise _out_of_reach(f"the {lit} lit pixels' power through it is 0 {unit}", scene, target)
+            raise _out_of_reach(
+                f"the {lit} lit pixels' power through it is 0 {unit}", scene, target
+            )
         m = budget.mean_rays_per_pixel
         if m is not None:
             raise EmptyOutputError(
@@ -220,7 +222,9 @@ def check_spectral_plan(
                 f"--rays-per-pixel: {m:g} gives 0 rays for {lit} lit pixels; expected at least "
                 f"{1.0 / lit:.3g} (1 ray), or {_ALLOW}",
             )
-        raise EmptyOutputError("budget", f"--rays: the budget gives 0 rays; {_ALLOW}")  # pragma: no cover
+        raise EmptyOutputError(
+            "budget", f"--rays: the budget gives 0 rays; {_ALLOW}"
+        )  # pragma: no cover
     per_ray = float(info.power_W) / n_rays
     if per_ray < FLOAT32_TINY:
         raise _out_of_reach(
@@ -289,7 +293,9 @@ def check_rgb3_plan(
         pixels = pixels[:: -(-pixels.size // _RGB3_SAMPLE)]
     rows, cols = np.divmod(pixels, nx)
     half = np.full(pixels.size, 0.5)
-    psa = projected_solid_angle(scene.pixel_points_mm(nx, ny, rows, cols, half, half), scene, target)
+    psa = projected_solid_angle(
+        scene.pixel_points_mm(nx, ny, rows, cols, half, half), scene, target
+    )
     largest = float(np.max(per_ray.reshape(-1)[pixels] * psa))
     if largest < FLOAT32_TINY:
         raise _out_of_reach(

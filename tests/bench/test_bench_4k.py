@@ -17,7 +17,9 @@ REPO = Path(__file__).resolve().parents[2]
 
 def test_bench_4k_quick_runs_every_case_and_prints_the_tables(tmp_path):
     js = tmp_path / "4k.json"
-    env = os.environ | {"PYTHONPATH": os.pathsep.join([str(REPO / "src"), os.environ.get("PYTHONPATH", "")])}
+    env = os.environ | {
+        "PYTHONPATH": os.pathsep.join([str(REPO / "src"), os.environ.get("PYTHONPATH", "")])
+    }
     proc = subprocess.run(
         [sys.executable, str(REPO / "benchmarks" / "bench_4k.py"), "--quick", "--json", str(js)],
         capture_output=True, text=True, env=env, check=False, timeout=600,
@@ -28,8 +30,12 @@ def test_bench_4k_quick_runs_every_case_and_prints_the_tables(tmp_path):
     assert res["size"] == [640, 360]
     assert res["floor"]["process_s"] > 0 and res["dry_run"]["code"] == 0
     cases = [r["case"] for r in res["rows"]]
-    assert cases[:2] == ["spectral --rays 2000", "spectral --rays 200000"] and cases[2].startswith("rgb3")
+    assert cases[:2] == ["spectral --rays 2000", "spectral --rays 200000"] and cases[2].startswith(
+        "rgb3"
+    )
     for r in res["rows"]:
         assert {"decode", "region", "allocate", "generate", "write"} <= set(r["timings"])
-        assert r["peak_mb"] > 0 and abs(r["bytes"] - r["estimate_bytes"]) < 100_000  # .sdf: 32 bytes a ray + header
+        assert (
+            r["peak_mb"] > 0 and abs(r["bytes"] - r["estimate_bytes"]) < 100_000
+        )  # .sdf: 32 bytes a ray + header
         assert 0.2 < r["estimate_s"] / r["real_s"] < 5

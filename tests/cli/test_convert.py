@@ -34,10 +34,24 @@ def small_png(tmp_path) -> Path:
     return write_png(tmp_path / "small.png", pixels)
 
 
-@pytest.mark.parametrize(("suffix", "fmt"), [(".txt", "tracepro"), (".sdf", "zemax"), (".dat", "zemax"), (".npy", "npy")])
+@pytest.mark.parametrize(
+    ("suffix", "fmt"), [(".txt", "tracepro"), (".sdf", "zemax"), (".dat", "zemax"), (".npy", "npy")]
+)
 def test_convert_writes_every_format(cli, small_png, tmp_path, suffix, fmt):
     out = tmp_path / f"rays{suffix}"
-    args = ["convert", small_png, "-o", out, "--mode", "rgb3", "--rays-per-pixel", "5", "--seed", "3", "--json"]
+    args = [
+        "convert",
+        small_png,
+        "-o",
+        out,
+        "--mode",
+        "rgb3",
+        "--rays-per-pixel",
+        "5",
+        "--seed",
+        "3",
+        "--json",
+    ]
     r = cli(*args)
     if suffix == ".dat":
         # Flux-only Zemax files drop the per-ray wavelength: the writer warns about it, and
@@ -62,12 +76,40 @@ def test_convert_writes_every_format(cli, small_png, tmp_path, suffix, fmt):
     "mode",
     [["--mode", "rgb3"], ["--bands", "8"], pytest.param(["--continuous"], marks=pytest.mark.slow)],
 )
-def test_same_seed_gives_byte_identical_files_whatever_the_chunk_size(cli, small_png, tmp_path, mode):
+def test_same_seed_gives_byte_identical_files_whatever_the_chunk_size(
+    cli, small_png, tmp_path, mode
+):
     for suffix in (".sdf", ".txt", ".npy"):
         a, b, c = (tmp_path / f"{name}{suffix}" for name in "abc")
-        assert cli("convert", small_png, "-o", a, "--seed", "7", "--rays-per-pixel", "9", "-q", *mode).code == 0
-        assert cli("convert", small_png, "-o", b, "--seed", "7", "--rays-per-pixel", "9", "--chunk-rays", "101", "-q", *mode).code == 0
-        assert cli("convert", small_png, "-o", c, "--seed", "8", "--rays-per-pixel", "9", "-q", *mode).code == 0
+        assert (
+            cli(
+                "convert", small_png, "-o", a, "--seed", "7", "--rays-per-pixel", "9", "-q", *mode
+            ).code
+            == 0
+        )
+        assert (
+            cli(
+                "convert",
+                small_png,
+                "-o",
+                b,
+                "--seed",
+                "7",
+                "--rays-per-pixel",
+                "9",
+                "--chunk-rays",
+                "101",
+                "-q",
+                *mode,
+            ).code
+            == 0
+        )
+        assert (
+            cli(
+                "convert", small_png, "-o", c, "--seed", "8", "--rays-per-pixel", "9", "-q", *mode
+            ).code
+            == 0
+        )
         assert a.read_bytes() == b.read_bytes()
         assert a.read_bytes() != c.read_bytes()
 
@@ -76,7 +118,10 @@ def test_config_file_and_options_precedence(cli, small_png, tmp_path):
     cfg = tmp_path / "job.toml"
     cfg.write_text('mode = "rgb3"\nrays-per-pixel = 2\nseed = 5\nscene-width = 600\n')
     out = tmp_path / "a.npy"
-    assert cli("convert", small_png, "-o", out, "--config", cfg, "--rays-per-pixel", "4", "-q").code == 0
+    assert (
+        cli("convert", small_png, "-o", out, "--config", cfg, "--rays-per-pixel", "4", "-q").code
+        == 0
+    )
     side = read_sidecar(out)
     assert side["options"]["rays-per-pixel"] == 4  # the command line wins
     assert side["seed"] == 5 and side["options"]["scene-width"] == 600
@@ -95,9 +140,13 @@ def test_manual_walkthrough_counts(cli, example_png, example_toml, example_code,
 
 def bad_images(tmp_path: Path, good: Path) -> dict[str, Path]:
     def png_chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+        return (
+            struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+        )
 
-    huge = b"\x89PNG\r\n\x1a\n" + png_chunk(b"IHDR", struct.pack(">IIBBBBB", 100_000, 100_000, 8, 2, 0, 0, 0))
+    huge = b"\x89PNG\r\n\x1a\n" + png_chunk(
+        b"IHDR", struct.pack(">IIBBBBB", 100_000, 100_000, 8, 2, 0, 0, 0)
+    )
     huge += png_chunk(b"IDAT", zlib.compress(b"\x00" * 1000)) + png_chunk(b"IEND", b"")
     blob = good.read_bytes()
     files = {
@@ -121,22 +170,45 @@ def test_bad_images_exit_1_with_one_line_and_no_output(cli, small_png, tmp_path,
     assert len(lines) == 1
     assert lines[0].startswith(f"specsource: error: {bad}: ")
     assert not out.exists()
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["small.png", *[p.name for p in bad_images(tmp_path, small_png).values()]])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["small.png", *[p.name for p in bad_images(tmp_path, small_png).values()]]
+    )
 
 
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--target", "rectangle", "--target-radius", "5"], "--target-radius: applies to --target circle only"),
-        (["--target", "rectangle", "--target-width", "5"], "--target-height: required with --target rectangle (mm)"),
-        (["--scene-up", "0,0,1"], "--scene-up: up vector (0.0, 0.0, 1.0) is parallel to --scene-normal"),
+        (
+            ["--target", "rectangle", "--target-radius", "5"],
+            "--target-radius: applies to --target circle only",
+        ),
+        (
+            ["--target", "rectangle", "--target-width", "5"],
+            "--target-height: required with --target rectangle (mm)",
+        ),
+        (
+            ["--scene-up", "0,0,1"],
+            "--scene-up: up vector (0.0, 0.0, 1.0) is parallel to --scene-normal",
+        ),
         (["--scene-width", "-3"], "--scene-width: expected a positive number, got -3.0"),
-        (["--mode", "rgb3", "--wavelengths-nm", "611,549"], "--wavelengths-nm: expected three comma-separated numbers"),
+        (
+            ["--mode", "rgb3", "--wavelengths-nm", "611,549"],
+            "--wavelengths-nm: expected three comma-separated numbers",
+        ),
         (["--format", "speos"], "--format: unknown format 'speos'"),
-        (["--target-center", "0,0,-10000"], "--target-center: the target straddles or touches the scene plane"),
+        (
+            ["--target-center", "0,0,-10000"],
+            "--target-center: the target straddles or touches the scene plane",
+        ),
         (["--mode", "cmyk"], "--mode: expected one of spectral, rgb3, got 'cmyk'"),
-        (["--mode", "rgb3", "--bands", "8"], "--bands: applies to --mode spectral only (this job is --mode rgb3)"),
-        (["--weights", "1,1,1"], "--weights: applies to --mode rgb3 only (this job is --mode spectral)"),
+        (
+            ["--mode", "rgb3", "--bands", "8"],
+            "--bands: applies to --mode spectral only (this job is --mode rgb3)",
+        ),
+        (
+            ["--weights", "1,1,1"],
+            "--weights: applies to --mode rgb3 only (this job is --mode spectral)",
+        ),
         (["--method", "magic"], "method: unknown upsampling method 'magic'"),
     ],
 )
@@ -168,13 +240,24 @@ def test_help_runs_in_a_fresh_process_quickly():
     import time
 
     start = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "specsource.cli.main", "--help"], capture_output=True, text=True, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-m", "specsource.cli.main", "--help"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert proc.returncode == 0
     assert "convert" in proc.stdout and "inspect" in proc.stdout
     assert time.perf_counter() - start < 10  # generous: a sanity bound, not a benchmark
     proc = subprocess.run(
-        [sys.executable, "-c", "import sys, specsource; print(sorted(m for m in ('numpy', 'colour', 'OpenImageIO') if m in sys.modules))"],
-        capture_output=True, text=True, check=True,
+        [
+            sys.executable,
+            "-c",
+            "import sys, specsource; print(sorted(m for m in ('numpy', 'colour', 'OpenImageIO') if m in sys.modules))",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     assert proc.stdout.strip() == "[]"  # import specsource stays light
 
@@ -182,7 +265,19 @@ def test_help_runs_in_a_fresh_process_quickly():
 @pytest.mark.parametrize("suffix", [".tm25ray", ".ray"])
 def test_convert_to_tm25_and_lighttools(cli, small_png, tmp_path, suffix):
     out = tmp_path / f"rays{suffix}"
-    r = cli("convert", small_png, "-o", out, "--mode", "rgb3", "--rays-per-pixel", "3", "--seed", "1", "--json")
+    r = cli(
+        "convert",
+        small_png,
+        "-o",
+        out,
+        "--mode",
+        "rgb3",
+        "--rays-per-pixel",
+        "3",
+        "--seed",
+        "1",
+        "--json",
+    )
     assert r.code == 0, r.err
     rays = read_rays(out)
     assert len(rays) == json.loads(r.out)["n_rays"]

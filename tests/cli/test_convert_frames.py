@@ -43,7 +43,21 @@ def red_rays(path: Path) -> int:
 
 def test_frames_range_writes_one_file_per_frame(cli, video, tmp_path):
     out = tmp_path / "clip.sdf"
-    r = cli("convert", video, "-o", out, "--frames", "1:4", "--mode", "rgb3", "--rays-per-pixel", "20", "--seed", "3", "--json")
+    r = cli(
+        "convert",
+        video,
+        "-o",
+        out,
+        "--frames",
+        "1:4",
+        "--mode",
+        "rgb3",
+        "--rays-per-pixel",
+        "20",
+        "--seed",
+        "3",
+        "--json",
+    )
     assert r.code == 0, r.err
     reports = json.loads(r.out)
     assert [rep["frame"] for rep in reports] == [1, 2, 3]
@@ -61,8 +75,28 @@ def test_frames_range_writes_one_file_per_frame(cli, video, tmp_path):
 
 def test_single_frame_by_index_and_time(cli, video, tmp_path):
     by_index, by_time = tmp_path / "i.npy", tmp_path / "t.npy"
-    assert cli("convert", video, "-o", by_index, "--frame", "2", "--seed", "1", "-q", "--mode", "rgb3").code == 0
-    assert cli("convert", video, "-o", by_time, "--time", str(2.2 / 24), "--seed", "1", "-q", "--mode", "rgb3").code == 0
+    assert (
+        cli(
+            "convert", video, "-o", by_index, "--frame", "2", "--seed", "1", "-q", "--mode", "rgb3"
+        ).code
+        == 0
+    )
+    assert (
+        cli(
+            "convert",
+            video,
+            "-o",
+            by_time,
+            "--time",
+            str(2.2 / 24),
+            "--seed",
+            "1",
+            "-q",
+            "--mode",
+            "rgb3",
+        ).code
+        == 0
+    )
     assert by_index.read_bytes() == by_time.read_bytes()
 
 

@@ -94,7 +94,22 @@ def test_photometric_output(cli, png, tmp_path):
 def test_crop_keeps_each_pixel_in_its_place(cli, png, tmp_path):
     full, part = tmp_path / "full.npy", tmp_path / "part.npy"
     assert cli("convert", png, "-o", full, "--seed", "1", "-q", "--rays-per-pixel", "50").code == 0
-    assert cli("convert", png, "-o", part, "--seed", "1", "-q", "--rays-per-pixel", "50", "--crop", "4,5,6,3").code == 0
+    assert (
+        cli(
+            "convert",
+            png,
+            "-o",
+            part,
+            "--seed",
+            "1",
+            "-q",
+            "--rays-per-pixel",
+            "50",
+            "--crop",
+            "4,5,6,3",
+        ).code
+        == 0
+    )
     side = read_sidecar(part)
     assert side["options"]["scene-width"] == pytest.approx(3000 * 6 / 16)
 
@@ -143,7 +158,22 @@ def test_band_mode_reports_pixels_with_too_few_rays_for_exact_colour(cli, png, t
     side = read_sidecar(few)["spectral"]
     inexact_few = side["inexact_pixels"]
     assert 0 < inexact_few <= 9 * 16
-    assert cli("convert", png, "-o", many, "--bands", "8", "--rays-per-pixel", "200", "--seed", "1", "-q").code == 0
+    assert (
+        cli(
+            "convert",
+            png,
+            "-o",
+            many,
+            "--bands",
+            "8",
+            "--rays-per-pixel",
+            "200",
+            "--seed",
+            "1",
+            "-q",
+        ).code
+        == 0
+    )
     side = read_sidecar(many)["spectral"]
     # The random test image has colours so saturated that 8 bands cannot reach a few of them.
     assert side["inexact_pixels"] < inexact_few / 5
@@ -159,13 +189,20 @@ def test_downsample_averages_in_linear_light_and_keeps_the_scene(cli, tmp_path):
     half = np.full((4, 4, 3), 188, np.uint8)
     ref = write_image(tmp_path / "grey.png", half)
     a, b = tmp_path / "a.npy", tmp_path / "b.npy"
-    assert cli("convert", png, "-o", a, "--downsample", "2", "--rays", "20000", "--seed", "1", "-q").code == 0
+    assert (
+        cli(
+            "convert", png, "-o", a, "--downsample", "2", "--rays", "20000", "--seed", "1", "-q"
+        ).code
+        == 0
+    )
     assert cli("convert", ref, "-o", b, "--rays", "20000", "--seed", "1", "-q").code == 0
     sa, sb = read_sidecar(a), read_sidecar(b)
     assert sa["options"]["scene-width"] == sb["options"]["scene-width"] == 3000
     assert sa["spectral"]["lit_pixels"] == 16
     # Same scene, same linear light (188 is 0.5 in linear sRGB to 0.3 %): the same power.
-    assert sa["spectral"]["expected_power_W"] == pytest.approx(sb["spectral"]["expected_power_W"], rel=0.01)
+    assert sa["spectral"]["expected_power_W"] == pytest.approx(
+        sb["spectral"]["expected_power_W"], rel=0.01
+    )
     assert np.unique(read_rays(a).col).tolist() == [0, 1, 2, 3]
 
 

@@ -40,7 +40,9 @@ def _run(capsys, *args: str) -> tuple[int, dict | str, str]:
 
 def _as_printed(info: dict) -> dict:
     """``info`` through JSON, as ``--json`` prints it."""
-    return json.loads(json.dumps(info, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))
+    return json.loads(
+        json.dumps(info, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v))
+    )
 
 
 def test_json_is_image_info_for_adobe_rgb_png(tmp_path, capsys):
@@ -55,7 +57,11 @@ def test_json_is_image_info_for_adobe_rgb_png(tmp_path, capsys):
     code, info, err = _run(capsys, str(path), "--json")
     assert code == 0, err
     assert list(info)[: len(INFO_KEYS)] == list(INFO_KEYS)
-    assert (info["colourspace"], info["rule"], info["negative_pixels"]) == ("Adobe RGB (1998)", "icc", 1)
+    assert (info["colourspace"], info["rule"], info["negative_pixels"]) == (
+        "Adobe RGB (1998)",
+        "icc",
+        1,
+    )
     assert info == _as_printed(image_info(path))
 
 

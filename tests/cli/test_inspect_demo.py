@@ -16,8 +16,14 @@ def three_rays(tmp_path):
     path = tmp_path / "three.sdf"
     z = np.zeros(3)
     batch = RayBatch(
-        x_mm=[0, 1, 0], y_mm=[0, 0, 1], z_mm=z + 8, l=z, m=z, n=z + 1,
-        flux=[0.25, 0.5, 0.25], wavelength_nm=[450, 550, 650],
+        x_mm=[0, 1, 0],
+        y_mm=[0, 0, 1],
+        z_mm=z + 8,
+        l=z,
+        m=z,
+        n=z + 1,
+        flux=[0.25, 0.5, 0.25],
+        wavelength_nm=[450, 550, 650],
     )
     with open_writer(path) as w:
         w.write(batch)
@@ -64,7 +70,18 @@ def test_interrupt_exits_130_and_leaves_nothing(cli, tmp_path, monkeypatch, exam
 
     monkeypatch.setattr(order, "in_file_order", interrupted)
     out = tmp_path / "rays.sdf"
-    r = cli("convert", example_png, "-o", out, "--mode", "rgb3", "--rays-per-pixel", "60", "--chunk-rays", "50000")
+    r = cli(
+        "convert",
+        example_png,
+        "-o",
+        out,
+        "--mode",
+        "rgb3",
+        "--rays-per-pixel",
+        "60",
+        "--chunk-rays",
+        "50000",
+    )
     assert r.code == 130
     assert r.err.strip().splitlines()[-1] == "specsource: error: interrupted"
     assert list(tmp_path.iterdir()) == []

@@ -28,19 +28,52 @@ def _note(err: str) -> str:
 
 def test_band_note_names_min_rays_per_pixel_and_fewer_bands_only_with_many(cli, tmp_path):
     png = _png(tmp_path / "scene.png")
-    r = cli("convert", png, "-o", tmp_path / "a.npy", "--bands", "31", "--rays-per-pixel", "4", "--seed", "1")
+    r = cli(
+        "convert",
+        png,
+        "-o",
+        tmp_path / "a.npy",
+        "--bands",
+        "31",
+        "--rays-per-pixel",
+        "4",
+        "--seed",
+        "1",
+    )
     assert r.code == 0, r.err
     note = _note(r.err)
     assert "too few rays for the 31 bands" in note
     assert "--min-rays-per-pixel" in note and "fewer --bands" in note
 
-    r = cli("convert", png, "-o", tmp_path / "b.npy", "--bands", "1", "--rays-per-pixel", "4", "--seed", "1")
+    r = cli(
+        "convert",
+        png,
+        "-o",
+        tmp_path / "b.npy",
+        "--bands",
+        "1",
+        "--rays-per-pixel",
+        "4",
+        "--seed",
+        "1",
+    )
     assert r.code == 0, r.err
     note = _note(r.err)
     assert "one band cannot carry a colour" in note
     assert "fewer --bands" not in note and "too few rays" not in note
 
-    r = cli("convert", png, "-o", tmp_path / "c.npy", "--bands", "3", "--rays-per-pixel", "4", "--seed", "1")
+    r = cli(
+        "convert",
+        png,
+        "-o",
+        tmp_path / "c.npy",
+        "--bands",
+        "3",
+        "--rays-per-pixel",
+        "4",
+        "--seed",
+        "1",
+    )
     note = _note(r.err)
     assert "more --bands" in note and "fewer --bands" not in note
 
@@ -111,7 +144,17 @@ def test_study_without_optiland_refuses_before_writing(cli, tmp_path, monkeypatc
     lines = [line for line in r.err.splitlines() if line.strip()]
     assert len(lines) == 1 and "pip install 'specsource[verify]'" in lines[0]
     assert not out.exists()
-    r = cli("study", "dispersion", "--slit", "-o", out, "--systems", "ideal-chromatic", "--filter", "bogus")
+    r = cli(
+        "study",
+        "dispersion",
+        "--slit",
+        "-o",
+        out,
+        "--systems",
+        "ideal-chromatic",
+        "--filter",
+        "bogus",
+    )
     assert r.code == 2 and "--filter" in r.err
     assert not out.exists()
 
@@ -120,7 +163,9 @@ def test_study_pictures_of_one_system_share_one_scale(tmp_path):
     from specsource.preview.studies import dispersion_study, slit_sources
 
     made = slit_sources(tmp_path, rays_per_pixel=20, variants=("rgb3", "continuous"))
-    report = dispersion_study(list(made.values()), tmp_path, labels=list(made), systems=("ideal-chromatic",))
+    report = dispersion_study(
+        list(made.values()), tmp_path, labels=list(made), systems=("ideal-chromatic",)
+    )
     grid = report["grids"]["ideal-chromatic"]
     assert grid["grid"] == "shared"
     import OpenImageIO as oiio

@@ -31,8 +31,12 @@ def constant_costs(tmp_path, monkeypatch):
     monkeypatch.setattr(specsource.costs, "_path", lambda: tmp_path / "costs-v1.json")
 
 
-@pytest.mark.parametrize(("options", "planning"), [({"rays": 3000}, SPECTRAL), ({"mode": "rgb3"}, RGB3)])
-def test_the_stage_hook_sees_each_stage_start_and_end_in_order(example_png, tmp_path, options, planning):
+@pytest.mark.parametrize(
+    ("options", "planning"), [({"rays": 3000}, SPECTRAL), ({"mode": "rgb3"}, RGB3)]
+)
+def test_the_stage_hook_sees_each_stage_start_and_end_in_order(
+    example_png, tmp_path, options, planning
+):
     events: list[tuple[str, int, int]] = []
     job = specsource.plan(example_png, seed=1, on_stage=lambda *e: events.append(e), **options)
     assert events == planning
@@ -56,15 +60,24 @@ def test_a_decoded_image_has_no_decode_stage(example_png):
 
 def test_the_stage_hook_changes_no_byte(example_png, tmp_path):
     a = Job(example_png, rays=5000, bands=8, seed=2).write(tmp_path / "a.sdf")
-    b = Job(example_png, rays=5000, bands=8, seed=2, on_stage=lambda *e: None).write(tmp_path / "b.sdf")
+    b = Job(example_png, rays=5000, bands=8, seed=2, on_stage=lambda *e: None).write(
+        tmp_path / "b.sdf"
+    )
     assert a.path.read_bytes() == b.path.read_bytes()
 
 
 @pytest.mark.parametrize(
     ("options", "suffix"),
-    [({}, ".sdf"), ({"rays": 400_000}, ".sdf"), ({"rays": 100_000, "bands": 31}, ".txt"), ({"mode": "rgb3"}, ".txt")],
+    [
+        ({}, ".sdf"),
+        ({"rays": 400_000}, ".sdf"),
+        ({"rays": 100_000, "bands": 31}, ".txt"),
+        ({"mode": "rgb3"}, ".txt"),
+    ],
 )
-def test_the_printed_estimate_is_close_to_the_real_time_on_the_example(example_png, tmp_path, options, suffix):
+def test_the_printed_estimate_is_close_to_the_real_time_on_the_example(
+    example_png, tmp_path, options, suffix
+):
     """docs/performance.md aims at 2 ×; a loaded CI machine gets 3 ×."""
     plans: list[ConvertPlan] = []
     out = tmp_path / f"rays{suffix}"
@@ -95,18 +108,26 @@ def test_progress_only_on_a_terminal_and_never_with_quiet(cli, example_png, tmp_
     assert shown.code == 0
     for label in ("decoding the image", "linearising", "upsampling spectra", "allocating rays"):
         assert label in shown.err
-    assert "generating and writing rays" in shown.err and "2,000/2,000 rays" in shown.err  # rays, not work units
+    assert (
+        "generating and writing rays" in shown.err and "2,000/2,000 rays" in shown.err
+    )  # rays, not work units
     assert "/?" not in shown.err
 
     rgb3 = cli("convert", example_png, "-o", out, "--mode", "rgb3", "--seed", "1")
-    assert "allocating rays" in rgb3.err and "upsampling" not in rgb3.err and "linearising" not in rgb3.err
+    assert (
+        "allocating rays" in rgb3.err
+        and "upsampling" not in rgb3.err
+        and "linearising" not in rgb3.err
+    )
 
 
 Usage = namedtuple("Usage", "total used free")
 
 
 def test_refuses_an_output_larger_than_the_free_space(cli, example_png, tmp_path, monkeypatch):
-    monkeypatch.setattr(shutil, "disk_usage", lambda p: Usage(10**12, 10**12 - 1_100_000, 1_100_000))
+    monkeypatch.setattr(
+        shutil, "disk_usage", lambda p: Usage(10**12, 10**12 - 1_100_000, 1_100_000)
+    )
     out = tmp_path / "out.sdf"
     r = cli("convert", example_png, "-o", out, "--rays", "100000", "--seed", "1")
     assert r.code != 0
@@ -119,21 +140,33 @@ def test_refuses_an_output_larger_than_the_free_space(cli, example_png, tmp_path
     assert dry.code == 0
     assert "would generate 100000 rays; about 3.2 MB, about " in dry.err
     assert dry.err.strip().endswith(f"; {tmp_path.resolve()} has 1.1 MB free")
-    report = json.loads(cli("convert", example_png, "-o", out, "--rays", "100000", "--dry-run", "--json").out)
+    report = json.loads(
+        cli("convert", example_png, "-o", out, "--rays", "100000", "--dry-run", "--json").out
+    )
     assert report["free_bytes"] == 1_100_000 and report["estimated_bytes"] == 3_200_000
     assert list(tmp_path.iterdir()) == []
 
     monkeypatch.setattr(shutil, "disk_usage", lambda p: Usage(10**12, 0, 10**12))
-    assert cli("convert", example_png, "-o", out, "--rays", "100000", "-q").code == 0 and out.exists()
+    assert (
+        cli("convert", example_png, "-o", out, "--rays", "100000", "-q").code == 0 and out.exists()
+    )
 
 
 def test_the_space_needed_counts_the_shuffle_buckets():
     big = ConvertPlan(n_rays=10_000_000, rays_per_wavelength={}, format="zemax", estimated_bytes=320_000_000,
                       disk_bytes=400_000_000, free_bytes=350_000_000, directory=Path("/data"))  # fmt: skip
-    with pytest.raises(OptionError, match=r"^--output: x.sdf needs about 400.0 MB but /data has 350.0 MB free$"):
+    with pytest.raises(
+        OptionError, match=r"^--output: x.sdf needs about 400.0 MB but /data has 350.0 MB free$"
+    ):
         big.check_space("x.sdf")
-    ConvertPlan(n_rays=1, rays_per_wavelength={}, format="zemax", estimated_bytes=32).check_space("x.sdf")  # unknown: no check
+    ConvertPlan(n_rays=1, rays_per_wavelength={}, format="zemax", estimated_bytes=32).check_space(
+        "x.sdf"
+    )  # unknown: no check
 
 
 def test_format_bytes():
-    assert [format_bytes(n) for n in (12_345, 89_400_000, 3_210_000_000)] == ["12 kB", "89.4 MB", "3.2 GB"]
+    assert [format_bytes(n) for n in (12_345, 89_400_000, 3_210_000_000)] == [
+        "12 kB",
+        "89.4 MB",
+        "3.2 GB",
+    ]

@@ -148,7 +148,8 @@ def test_polarised_and_bispectral_one_short_note(tmp_path, write_fichet):
     lin = linearise(img)
     assert not any("ignored" in line for line in lin.warnings)
     np.testing.assert_array_equal(
-        read_image(path, layer="T").spectral.values(), layers["T"][1]  # type: ignore[union-attr]
+        read_image(path, layer="T").spectral.values(),
+        layers["T"][1],  # type: ignore[union-attr]
     )
 
 

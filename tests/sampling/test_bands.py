@@ -34,7 +34,9 @@ def test_weights_reproduce_the_target_xyz_exactly(n):
     grid = np.arange(380.0, 781.0, 1.0)
     # Smooth positive spectra and their exact XYZ (1 nm trapezoid).
     x = (grid - 580) / 200
-    spectra = np.exp(rng.normal(0, 0.3, (50, 1)) * x + rng.normal(0, 0.3, (50, 1)) * x**2) * rng.uniform(0.5, 2, (50, 1))
+    spectra = np.exp(
+        rng.normal(0, 0.3, (50, 1)) * x + rng.normal(0, 0.3, (50, 1)) * x**2
+    ) * rng.uniform(0.5, 2, (50, 1))
     xyz = np.trapezoid(spectra[:, :, None] * cmfs(grid)[None], grid, axis=1)
     power = spectra @ bands.integration_matrix(grid).T
     w, report = xyz_matched_weights(power, xyz, cmfs(bands.centres_nm))

@@ -47,9 +47,15 @@ def test_allocate_mean_per_lit_pixel_and_minimum():
     ("kwargs", "message"),
     [
         ({}, "--rays: give exactly one of --rays and --rays-per-pixel"),
-        ({"rays": 5, "rays_per_pixel": 2}, "--rays: give exactly one of --rays and --rays-per-pixel"),
+        (
+            {"rays": 5, "rays_per_pixel": 2},
+            "--rays: give exactly one of --rays and --rays-per-pixel",
+        ),
         ({"rays_per_pixel": -1}, "--rays-per-pixel: expected a positive number, got -1"),
-        ({"rays": 3, "min_rays_per_pixel": 2}, "--min-rays-per-pixel: 2 rays for each of 2 lit pixels needs 4 rays"),
+        (
+            {"rays": 3, "min_rays_per_pixel": 2},
+            "--min-rays-per-pixel: 2 rays for each of 2 lit pixels needs 4 rays",
+        ),
     ],
 )
 def test_bad_budgets(kwargs, message):

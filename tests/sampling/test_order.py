@@ -53,7 +53,12 @@ def test_prefix_mean_of_a_smooth_field_is_unbiased_over_seeds():
     """The mean of g/N over the first 100 of 10 000 rays, over 400 seeds: mean ½, and its
     spread that of a simple random sample without replacement."""
     n, k = 10_000, 100
-    means = np.array([FilePermutation.of(n, seed=s).generation_index(0, k).astype(np.float64).mean() / n for s in range(400)])
+    means = np.array(
+        [
+            FilePermutation.of(n, seed=s).generation_index(0, k).astype(np.float64).mean() / n
+            for s in range(400)
+        ]
+    )
     sigma = np.sqrt(1 / 12 / k * (n - k) / (n - 1))
     assert abs(means.mean() - 0.5) < 4 * sigma / np.sqrt(means.size)
     assert 0.85 < means.std() / sigma < 1.15

@@ -62,7 +62,12 @@ def test_pixel_flux_matches_the_configuration_factor(rho_mm):
     area = side * side
     exact, _ = integrate.dblquad(
         lambda y, x: psa_point_to_disk(d, math.hypot(x, y), radius),
-        rho_mm - side / 2, rho_mm + side / 2, -side / 2, side / 2, epsabs=1e-12, epsrel=1e-10,
+        rho_mm - side / 2,
+        rho_mm + side / 2,
+        -side / 2,
+        side / 2,
+        epsabs=1e-12,
+        epsrel=1e-10,
     )
     exact /= area
     for wl, w in zip(options.wavelengths_nm, options.weights, strict=True):
@@ -79,7 +84,11 @@ def test_luminance_mapping_and_weights_enter_the_flux():
     scene = Scene(width_mm=1, height_mm=1, origin_mm=(0, 0, -500))
     target = Target(center_mm=(0, 0, 0), radius_mm=5)
     options = Rgb3Options(
-        rays_per_pixel=40_000, weights=(0.25, 1, 3), luminance_scale=3, luminance_gamma=2.2, luminance_offset=0.1
+        rays_per_pixel=40_000,
+        weights=(0.25, 1, 3),
+        luminance_scale=3,
+        luminance_gamma=2.2,
+        luminance_offset=0.1,
     )
     rays = generate([[[128, 64, 255]]], scene, target, options)
     psa = psa_point_to_disk(500, 0, 5)  # a 1 mm pixel at 500 mm: the point value to ~1e-6
@@ -94,7 +103,9 @@ def test_luminance_mapping_and_weights_enter_the_flux():
 
 
 def test_rays_start_on_the_target_and_trace_back_to_their_pixel():
-    scene = Scene(width_mm=300, height_mm=200, origin_mm=(10, -20, -1000), normal=(0.1, 0, 1), up=(0, 1, 0))
+    scene = Scene(
+        width_mm=300, height_mm=200, origin_mm=(10, -20, -1000), normal=(0.1, 0, 1), up=(0, 1, 0)
+    )
     target = Target(center_mm=(0, 0, 8), normal=(0, 0.2, 1), radius_mm=50)
     code = np.random.default_rng(0).integers(0, 256, (20, 30, 3)).astype(np.uint8)
     rays = generate(code, scene, target, Rgb3Options(rays_per_pixel=4))
@@ -120,7 +131,9 @@ def test_rays_start_on_the_target_and_trace_back_to_their_pixel():
 
 
 def test_rays_per_pixel_and_channel_follow_the_count_rule():
-    code = np.random.default_rng(5).integers(0, 256, (9, 70, 3)).astype(np.uint8)  # spans two blocks
+    code = (
+        np.random.default_rng(5).integers(0, 256, (9, 70, 3)).astype(np.uint8)
+    )  # spans two blocks
     options = Rgb3Options(rays_per_pixel=13)
     rays = generate(code, Scene(), Target(), options)
     wl = np.asarray(options.wavelengths_nm, np.float32)
@@ -170,11 +183,15 @@ def test_output_does_not_depend_on_the_number_of_threads():
     plan = plan_rgb3(code, None, options)
 
     def run(workers: int, chunk: int) -> bytes:
-        parts = iter_rgb3_rays(plan, Scene(), Target(), options, seed=4, chunk_rays=chunk, workers=workers)
+        parts = iter_rgb3_rays(
+            plan, Scene(), Target(), options, seed=4, chunk_rays=chunk, workers=workers
+        )
         return b"".join(b.to_records().tobytes() for b in parts)
 
     one = run(1, 1 << 20)
     assert run(3, 1 << 20) == one
-    whole = RayBatch.concatenate(iter_rgb3_rays(plan, Scene(), Target(), options, seed=4, chunk_rays=500, workers=2))
+    whole = RayBatch.concatenate(
+        iter_rgb3_rays(plan, Scene(), Target(), options, seed=4, chunk_rays=500, workers=2)
+    )
     ref = RayBatch.concatenate(iter_rgb3_rays(plan, Scene(), Target(), options, seed=4, workers=1))
     assert whole.to_records().tobytes() == ref.to_records().tobytes()

@@ -16,7 +16,9 @@ from specsource.sampling.spectral_plan import plan_spectral
 from specsource.spectra.image_model import upsample_image
 
 
-def plan_image(rgb, mask, *, working_space, white_luminance_cd_m2, scene, target, config, photometric):
+def plan_image(
+    rgb, mask, *, working_space, white_luminance_cd_m2, scene, target, config, photometric
+):
     """Upsample (the job's stage 3) and allocate (stage 4), as :class:`specsource.job.Job` does."""
     pixels = upsample_image(rgb, mask, working_space=working_space,
                             white_luminance_cd_m2=white_luminance_cd_m2, options=config.upsampling)  # fmt: skip
@@ -100,7 +102,12 @@ WIDE = {
 def test_band_mode_rays_have_exactly_the_patch_colour(method, bands):
     left, right = COLOURS["sRGB"]
     rgb = two_patches(left, right)
-    _, _, rays = generate(rgb, scene=SCENE, target=TARGET, options={"bands": bands, "rays-per-pixel": 120, "method": method})
+    _, _, rays = generate(
+        rgb,
+        scene=SCENE,
+        target=TARGET,
+        options={"bands": bands, "rays-per-pixel": 120, "method": method},
+    )
     assert len(np.unique(rays.wavelength_nm)) <= bands
     for (ratios, _), colour in zip(patch_ratios(rays, SCENE, 12, 6), (left, right), strict=True):
         xyz = xyz_of(colour, "sRGB")
@@ -112,7 +119,13 @@ def test_band_mode_reflectance_under_an_illuminant_matches_the_spectrum_colour()
     import colour
 
     left, right = (0.5, 0.3, 0.2), (0.2, 0.3, 0.4)
-    opts = {"bands": 31, "rays-per-pixel": 120, "method": "otsu2018", "interpretation": "reflectance", "illuminant": "FL2"}
+    opts = {
+        "bands": 31,
+        "rays-per-pixel": 120,
+        "method": "otsu2018",
+        "interpretation": "reflectance",
+        "illuminant": "FL2",
+    }
     plan, _, rays = generate(two_patches(left, right), scene=SCENE, target=TARGET, options=opts)
     wl = np.arange(360.0, 781.0)
     for (ratios, _), pixel in zip(patch_ratios(rays, SCENE, 12, 6), (0, 11), strict=True):
@@ -149,12 +162,20 @@ def test_continuous_mode_colour_within_monte_carlo_error(sampler):
         # Delta-method standard error of a ratio of sums.
         for i, col in enumerate((0, 2)):
             sigma = math.sqrt(np.sum((phi[:, col] - ratios[i] * phi[:, 1]) ** 2)) / ysum
-            assert abs(ratios[i] - expected[i]) < 4 * sigma + 2e-3 * expected[i], (ratios, expected, sigma)
+            assert abs(ratios[i] - expected[i]) < 4 * sigma + 2e-3 * expected[i], (
+                ratios,
+                expected,
+                sigma,
+            )
 
 
 def psa_point_to_disk(d: float, rho: float, radius: float) -> float:
     a = d * d + rho * rho
-    return math.pi * 0.5 * (1 - (a - radius**2) / math.sqrt((a + radius**2) ** 2 - 4 * radius**2 * rho**2))
+    return (
+        math.pi
+        * 0.5
+        * (1 - (a - radius**2) / math.sqrt((a + radius**2) ** 2 - 4 * radius**2 * rho**2))
+    )
 
 
 @pytest.mark.parametrize("options", [{}, {"bands": 8}, {"sampler": "random"}])
@@ -164,7 +185,9 @@ def test_total_flux_is_the_closed_form_power_through_the_target(options):
     scene = Scene(width_mm=30, height_mm=20, origin_mm=(40, 0, -d))
     target = Target(center_mm=(0, 0, 0), radius_mm=radius)
     rgb = np.full((ny, nx, 3), 0.5)
-    plan, _, rays = generate(rgb, scene=scene, target=target, options={"rays-per-pixel": 3000, **options})
+    plan, _, rays = generate(
+        rgb, scene=scene, target=target, options={"rays-per-pixel": 3000, **options}
+    )
     # Radiance integral of one pixel over the range, from the spectral model (its own tests check it).
     wl = np.linspace(380, 780, 4001)
     radiance = np.trapezoid(plan.model.evaluate(wl, index=[0])[0], wl)  # W m^-2 sr^-1
@@ -177,7 +200,12 @@ def test_total_flux_is_the_closed_form_power_through_the_target(options):
             exact += val * 1e-6 * radiance  # mm² → m²
     pixel = rays.row.astype(np.int64) * nx + rays.col
     total = rays.total_flux()
-    sigma = math.sqrt(sum(np.var(rays.flux[pixel == p].astype(np.float64)) * np.sum(pixel == p) for p in range(nx * ny)))
+    sigma = math.sqrt(
+        sum(
+            np.var(rays.flux[pixel == p].astype(np.float64)) * np.sum(pixel == p)
+            for p in range(nx * ny)
+        )
+    )
     tol = 4 * sigma
     assert abs(total - exact) < tol, (total, exact, sigma)
     assert sigma < 0.01 * exact
@@ -187,10 +215,19 @@ def test_photometric_flux_is_683_ybar_times_radiometric():
     rgb = two_patches(*COLOURS["sRGB"])
     opts = {"rays-per-pixel": 50}
     _, _, watts = generate(rgb, scene=SCENE, target=TARGET, options=opts, seed=3)
-    _, _, lumens = generate(rgb, scene=SCENE, target=TARGET, options={**opts, "units": "photometric"}, seed=3, photometric=True)
+    _, _, lumens = generate(
+        rgb,
+        scene=SCENE,
+        target=TARGET,
+        options={**opts, "units": "photometric"},
+        seed=3,
+        photometric=True,
+    )
     np.testing.assert_array_equal(watts.wavelength_nm, lumens.wavelength_nm)
     expected = watts.flux.astype(np.float64) * 683.0 * cie_1931(watts.wavelength_nm)[:, 1]
-    np.testing.assert_allclose(lumens.flux, expected, rtol=2e-3)  # 1 nm tables interpolated two ways
+    np.testing.assert_allclose(
+        lumens.flux, expected, rtol=2e-3
+    )  # 1 nm tables interpolated two ways
     # Luminous flux of the whole source equals 683 ∫ Φ_λ ȳ: the same quantity summed two ways.
     assert lumens.total_flux() == pytest.approx(float(expected.sum()), rel=1e-3)
 
@@ -208,7 +245,9 @@ def test_rays_are_allocated_in_proportion_to_pixel_power():
     assert counts[0, 2] / counts[0, 0] == pytest.approx(4, rel=0.05)
     assert counts[1, 1] / counts[0, 0] == pytest.approx(2, rel=0.05)
     # Every ray of a pixel carries nearly the same flux (equal-flux allocation).
-    per_ray = [rays.flux[(rays.row == r) & (rays.col == c)].mean() for r, c in [(0, 0), (0, 2), (1, 1)]]
+    per_ray = [
+        rays.flux[(rays.row == r) & (rays.col == c)].mean() for r, c in [(0, 0), (0, 2), (1, 1)]
+    ]
     assert max(per_ray) / min(per_ray) < 1.1
     assert info.lit_pixels == 5
 
@@ -218,7 +257,9 @@ def test_black_and_masked_pixels_emit_nothing():
     rgb[0] = 0.0
     mask = np.ones((4, 6), bool)
     mask[:, 0] = False  # e.g. fully transparent
-    _, _, rays = generate(rgb, scene=SCENE, target=TARGET, options={"rays-per-pixel": 20}, mask=mask)
+    _, _, rays = generate(
+        rgb, scene=SCENE, target=TARGET, options={"rays-per-pixel": 20}, mask=mask
+    )
     row, col = trace_back(rays, SCENE, 6, 4)
     assert np.all(np.floor(row + 1e-6) >= 1) and np.all(np.floor(col + 1e-6) >= 1)
     assert np.all(rays.row >= 1) and np.all(rays.col >= 1)
@@ -226,7 +267,9 @@ def test_black_and_masked_pixels_emit_nothing():
 
 def test_rays_trace_back_to_their_pixel():
     rgb = np.random.default_rng(0).uniform(0, 1, (5, 7, 3))
-    _, _, rays = generate(rgb, scene=SCENE, target=TARGET, options={"rays-per-pixel": 30, "bands": 8})
+    _, _, rays = generate(
+        rgb, scene=SCENE, target=TARGET, options={"rays-per-pixel": 30, "bands": 8}
+    )
     row, col = trace_back(rays, SCENE, 7, 5)
     assert np.mean(np.floor(row) == rays.row) > 0.999 and np.mean(np.floor(col) == rays.col) > 0.999
 
@@ -235,7 +278,9 @@ def test_strata_put_one_sample_in_each_stratum_per_pixel_and_dimension():
     """Stratified rays: in every pixel and dimension (pixel a, b; aperture u1, u2), the n rays
     fill the n strata once each — traced back from the recorded rays."""
     rgb = np.full((3, 4, 3), 0.5)
-    plan, _, rays = generate(rgb, scene=SCENE, target=TARGET, options={"rays-per-pixel": 37, "bands": 8})
+    plan, _, rays = generate(
+        rgb, scene=SCENE, target=TARGET, options={"rays-per-pixel": 37, "bands": 8}
+    )
     row, col = trace_back(rays, SCENE, 4, 3)
     for p in range(12):
         sel = (rays.row.astype(np.int64) * 4 + rays.col) == p
@@ -279,7 +324,9 @@ def test_stratified_sampling_has_less_noise_than_random():
 
 def test_continuous_wavelengths_follow_the_pixel_spectrum():
     rgb = np.full((2, 2, 3), (0.7, 0.4, 0.1))
-    plan, _, rays = generate(rgb, scene=SCENE, target=TARGET, options={"rays-per-pixel": 5000, "sampler": "random"})
+    plan, _, rays = generate(
+        rgb, scene=SCENE, target=TARGET, options={"rays-per-pixel": 5000, "sampler": "random"}
+    )
     edges = np.arange(380, 781, 20.0)
     observed = np.histogram(rays.wavelength_nm, bins=edges)[0]
     wl = np.linspace(380, 780, 4001)
@@ -309,18 +356,32 @@ def test_output_does_not_depend_on_chunking_or_threads():
 def test_auto_bands_fit_the_scene():
     """Smooth emission spectra need few bands; a line-spectrum illuminant needs many more."""
     rgb = two_patches(*COLOURS["sRGB"])
-    smooth, _, _ = generate(rgb, scene=SCENE, target=TARGET, options={"bands": "auto", "rays-per-pixel": 5})
+    smooth, _, _ = generate(
+        rgb, scene=SCENE, target=TARGET, options={"bands": "auto", "rays-per-pixel": 5}
+    )
     spiky, _, _ = generate(rgb, scene=SCENE, target=TARGET,
                            options={"bands": "auto", "rays-per-pixel": 5, "interpretation": "reflectance", "illuminant": "FL2"})  # fmt: skip
     assert 3 <= smooth.bands.n < spiky.bands.n
-    loose, _, _ = generate(rgb, scene=SCENE, target=TARGET, options={"bands": "auto", "tolerance": 0.2, "rays-per-pixel": 5})
+    loose, _, _ = generate(
+        rgb,
+        scene=SCENE,
+        target=TARGET,
+        options={"bands": "auto", "tolerance": 0.2, "rays-per-pixel": 5},
+    )
     assert loose.bands.n < smooth.bands.n
 
 
 def test_auto_bands_grey_needs_fewer_than_saturated_and_meets_its_tolerance():
-    grey, _, _ = generate(np.full((4, 4, 3), 0.5), scene=SCENE, target=TARGET, options={"bands": "auto", "rays-per-pixel": 5})
+    grey, _, _ = generate(
+        np.full((4, 4, 3), 0.5),
+        scene=SCENE,
+        target=TARGET,
+        options={"bands": "auto", "rays-per-pixel": 5},
+    )
     saturated_rgb = two_patches((0.9, 0.02, 0.01), (0.01, 0.05, 0.9))
-    saturated, info, _ = generate(saturated_rgb, scene=SCENE, target=TARGET, options={"bands": "auto", "rays-per-pixel": 5})
+    saturated, info, _ = generate(
+        saturated_rgb, scene=SCENE, target=TARGET, options={"bands": "auto", "rays-per-pixel": 5}
+    )
     assert grey.bands.n < saturated.bands.n
     auto = info.auto
     assert auto.error <= auto.tolerance == 0.05
@@ -332,7 +393,11 @@ def test_auto_bands_grey_needs_fewer_than_saturated_and_meets_its_tolerance():
     errors, powers = [], []
     for pixel in (0, 11):
         s = saturated.model.evaluate(wl, index=[pixel])[0]
-        which = np.clip(np.searchsorted(saturated.bands.edges_nm, wl, side="right") - 1, 0, saturated.bands.n - 1)
+        which = np.clip(
+            np.searchsorted(saturated.bands.edges_nm, wl, side="right") - 1,
+            0,
+            saturated.bands.n - 1,
+        )
         means = np.array([s[which == b].mean() for b in range(saturated.bands.n)])
         powers.append(np.trapezoid(s, wl))
         errors.append(np.trapezoid(np.abs(s - means[which]), wl) / powers[-1])
@@ -386,7 +451,9 @@ def test_band_counts_follow_the_band_weights_with_systematic_sampling():
     from specsource.spectra._colorimetry import cmfs_at
 
     rgb = np.full((4, 5, 3), (0.6, 0.3, 0.2))
-    plan, _, rays = generate(rgb, scene=SCENE, target=TARGET, options={"rays-per-pixel": 333, "bands": 12})
+    plan, _, rays = generate(
+        rgb, scene=SCENE, target=TARGET, options={"rays-per-pixel": 333, "bands": 12}
+    )
     bands = plan.bands
     spectra = plan.model.evaluate(plan.grid_nm, index=np.arange(20)).astype(np.float64)
     w0, _ = xyz_matched_weights(spectra @ bands.integration_matrix(plan.grid_nm).T, plan.target_xyz[:20],
@@ -401,4 +468,9 @@ def test_band_counts_follow_the_band_weights_with_systematic_sampling():
     observed = np.bincount(which, minlength=bands.n)
     expected = (n[:, None] * share).sum(axis=0)
     keep = expected > 0
-    assert stats.chisquare(observed[keep], expected[keep] * observed.sum() / expected[keep].sum()).pvalue > 1e-3
+    assert (
+        stats.chisquare(
+            observed[keep], expected[keep] * observed.sum() / expected[keep].sum()
+        ).pvalue
+        > 1e-3
+    )

@@ -64,7 +64,9 @@ def test_integrals_match_dense_reference(method, mode, opt, tol, grid17, colorch
         got = m.integrated_radiance(RANGE, index=lit)
         assert np.all(np.isfinite(got))
         assert _rel(got, m.integrated_radiance_dense(RANGE, index=lit)) <= tol
-        assert _xyz_rel(m.xyz(index=lit), m.xyz_dense(index=lit)) <= max(tol, 1e-7)  # dark Otsu colours: Y from cancelling terms
+        assert _xyz_rel(m.xyz(index=lit), m.xyz_dense(index=lit)) <= max(
+            tol, 1e-7
+        )  # dark Otsu colours: Y from cancelling terms
 
 
 def test_other_ranges_and_index_forms():
@@ -154,4 +156,6 @@ def test_plan_uses_model_integrals():
 
     m = _model(_hdr(400), "jakob2019", "emission")
     lit = np.arange(400)
-    assert _rel(_integrated_radiance(m, lit, RANGE), _integrated_radiance_dense(m, lit, RANGE)) <= TOL
+    assert (
+        _rel(_integrated_radiance(m, lit, RANGE), _integrated_radiance_dense(m, lit, RANGE)) <= TOL
+    )

@@ -60,4 +60,3 @@ def test_emission_finite_and_scale_exact(rgb, k):
 def test_subnormal_inputs_stay_finite(rgb):
     s = upsample(rgb, wavelengths_nm=WL, refine=1)
     assert np.all(np.isfinite(s)) and np.all(s >= 0)
-

@@ -65,7 +65,10 @@ def staged_run(
     t = job.timings
     stages = {
         "decode_s": t["decode"],
-        "upsample_s": t.get("linearise", 0.0) + t["region"] + t.get("upsample", 0.0) + t["allocate"],
+        "upsample_s": t.get("linearise", 0.0)
+        + t["region"]
+        + t.get("upsample", 0.0)
+        + t["allocate"],
         "generate_s": t["generate"],
         "write_s": t["write"],
     }

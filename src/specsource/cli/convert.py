@@ -44,7 +44,12 @@ def convert_command(
     from specsource.imaging.frames import is_sequence
 
     given = job_options(options)
-    if is_sequence(image) or scheduler not in (None, "threads") or task_rays is not None or keep_going:
+    if (
+        is_sequence(image)
+        or scheduler not in (None, "threads")
+        or task_rays is not None
+        or keep_going
+    ):
         code = run_scaled(
             image, output, given, frames,
             config_path=config, scheduler=scheduler or "threads", task_rays=task_rays,
@@ -55,7 +60,14 @@ def convert_command(
         return
     if frames is not None:
         run_frames(
-            image, output, given, frames, config_path=config, json_output=json_output, quiet=quiet, dry_run=dry_run
+            image,
+            output,
+            given,
+            frames,
+            config_path=config,
+            json_output=json_output,
+            quiet=quiet,
+            dry_run=dry_run,
         )
         return
     run_convert(
@@ -285,7 +297,14 @@ def run_convert(
                 stages.start("write", 2 * plan.n_rays)
 
         result = convert(
-            image, output, cfg, frame=frame, time_s=time_s, dry_run=dry_run, on_plan=on_plan, on_stage=stages
+            image,
+            output,
+            cfg,
+            frame=frame,
+            time_s=time_s,
+            dry_run=dry_run,
+            on_plan=on_plan,
+            on_stage=stages,
         )
     if json_output:
         print_json(_report(result, plans[0] if plans else None))

@@ -54,7 +54,9 @@ def demo_command(
 
         rgb3_only = ("mode", "wavelengths-nm", "weights")
         wizard = {k: v for k, v in load_toml(config).items() if k not in rgb3_only}
-        print("step 3  beyond the manual: the scene's spectrum in 31 bands, colour exact (IES TM-25)")
+        print(
+            "step 3  beyond the manual: the scene's spectrum in 31 bands, colour exact (IES TM-25)"
+        )
         run_convert(
             image,
             output_dir / "TestBitmapSpectral31Bands.tm25ray",

@@ -15,9 +15,15 @@ __all__ = ["inspect_command", "upsample_report_lines"]
 
 
 def inspect_command(
-    rayfile: Annotated[Path, typer.Argument(help="Ray file (.txt, .sdf, .dat, .tm25ray, .ray, .npy).")],
+    rayfile: Annotated[
+        Path, typer.Argument(help="Ray file (.txt, .sdf, .dat, .tm25ray, .ray, .npy).")
+    ],
     format: Annotated[
-        str | None, typer.Option("--format", help="tracepro | zemax | tm25 | lighttools | npy: read it as this format, and refuse a file of another (default: recognised from the content).")
+        str | None,
+        typer.Option(
+            "--format",
+            help="tracepro | zemax | tm25 | lighttools | npy: read it as this format, and refuse a file of another (default: recognised from the content).",
+        ),
     ] = None,
     json_output: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:

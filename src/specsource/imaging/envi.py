@@ -96,7 +96,9 @@ def _wavelengths(p: str, h: dict[str, Any], n: int, notes: list[str]) -> tuple[A
     """(wavelengths in nm, factor nm per unit of ``fwhm`` or None)."""
     wl = _floats(p, h, "wavelength", n)
     if wl is None:
-        raise ImageError(p, "ENVI header has no 'wavelength' list; expected one wavelength per band")
+        raise ImageError(
+            p, "ENVI header has no 'wavelength' list; expected one wavelength per band"
+        )
     unit = str(h.get("wavelength units", "")).strip()
     if unit.casefold() == "index":
         raise ImageError(
@@ -104,7 +106,9 @@ def _wavelengths(p: str, h: dict[str, Any], n: int, notes: list[str]) -> tuple[A
         )
     if not unit or unit.casefold() == "unknown":
         guess = "um" if 0 < wl.max() < 30 else "nm"
-        notes.append(f"wavelength units not stated: values {wl.min():g}-{wl.max():g} read as {guess}")
+        notes.append(
+            f"wavelength units not stated: values {wl.min():g}-{wl.max():g} read as {guess}"
+        )
         unit = guess
     try:
         nm = wavelength_to_nm(wl, unit)
@@ -115,9 +119,7 @@ def _wavelengths(p: str, h: dict[str, Any], n: int, notes: list[str]) -> tuple[A
     return nm, per
 
 
-def _units(
-    p: str, h: dict[str, Any], option: str | None
-) -> tuple[SpectralUnits, str, float]:
+def _units(p: str, h: dict[str, Any], option: str | None) -> tuple[SpectralUnits, str, float]:
     """(units, where from, reflectance scale factor to divide by)."""
     rsf = 1.0
     if "reflectance scale factor" in h:
@@ -181,9 +183,7 @@ class _EnviRows:
         f.seek(self.offset + first * self.dtype.itemsize)
         raw = np.fromfile(f, dtype=self.dtype, count=count)
         if raw.size != count:
-            raise ImageError(
-                self.path, f"ENVI data file {os.path.basename(self.data)} ended early"
-            )
+            raise ImageError(self.path, f"ENVI data file {os.path.basename(self.data)} ended early")
         return raw
 
     def read(self, start: int, stop: int) -> npt.NDArray[np.float32]:
@@ -304,7 +304,9 @@ def read_envi(
         )
     order = str(h["byte order"]).strip()
     if order not in ("0", "1"):
-        raise ImageError(header, f"ENVI byte order {order!r}; expected 0 (little) or 1 (big endian)")
+        raise ImageError(
+            header, f"ENVI byte order {order!r}; expected 0 (little) or 1 (big endian)"
+        )
     dtype = np.dtype(envi.envi_to_dtype[code]).newbyteorder("<" if order == "0" else ">")
     offset = _int(header, h, "header offset") if "header offset" in h else 0
 
@@ -315,8 +317,9 @@ def read_envi(
             data = envi.open(header, image=data).filename
         except envi.EnviDataFileNotFoundError:
             raise ImageError(
-                header, "no ENVI data file beside the header; expected the header's name "
-                "without .hdr, or with .img, .dat, .raw, .bin or the interleave"
+                header,
+                "no ENVI data file beside the header; expected the header's name "
+                "without .hdr, or with .img, .dat, .raw, .bin or the interleave",
             ) from None
         except Exception:  # what spectral refuses beyond this, we check ourselves
             if data is None:
@@ -419,6 +422,7 @@ def _find_data(header: str, interleave: str) -> str:
             if os.path.isfile(candidate) and candidate != header:
                 return candidate
     raise ImageError(
-        header, "no ENVI data file beside the header; expected the header's name without "
-        ".hdr, or with .img, .dat, .raw, .bin or the interleave"
+        header,
+        "no ENVI data file beside the header; expected the header's name without "
+        ".hdr, or with .img, .dat, .raw, .bin or the interleave",
     )

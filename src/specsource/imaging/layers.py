@@ -122,8 +122,10 @@ def select_layer(image: Image, layer: str | None = None) -> Image:
     cube = image.spectral
     if cube is not None and layer is not None and str(layer) in cube.components:
         return replace(image, spectral=cube.with_component(str(layer)))
-    if cube is not None and layer is None and not any(
-        i != image.alpha_index for i in range(image.channels)
+    if (
+        cube is not None
+        and layer is None
+        and not any(i != image.alpha_index for i in range(image.channels))
     ):
         raise spectral_only_error(image)
     chosen_before = _chosen(image)

@@ -94,7 +94,9 @@ def wavelength_to_nm(values: npt.ArrayLike, unit: str) -> npt.NDArray[np.float64
     if key in _WAVENUMBER_WORDS:
         with np.errstate(divide="ignore"):
             return 1e7 / v
-    raise ValueError(f"unknown wavelength unit {unit!r}; expected nm, um, mm, m, GHz, THz or wavenumber")
+    raise ValueError(
+        f"unknown wavelength unit {unit!r}; expected nm, um, mm, m, GHz, THz or wavenumber"
+    )
 
 
 @dataclass(frozen=True)

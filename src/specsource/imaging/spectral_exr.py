@@ -36,9 +36,7 @@ from specsource.imaging.spectral import (
 __all__ = ["ExrSpectralLayout", "exr_spectral_cube", "parse_exr_channels"]
 
 _WL = r"(?P<v{i}>\d*,?\d*(?:[eE][+-]?\d+)?)(?P<p{i}>da|[YZEPTGMkhdcmunpfazy])?(?P<u{i}>m|Hz)"
-_NAME = re.compile(
-    rf"(?P<layer>S[0-3]|T)\.+{_WL.format(i=1)}(?:\.+{_WL.format(i=2)})?", re.ASCII
-)
+_NAME = re.compile(rf"(?P<layer>S[0-3]|T)\.+{_WL.format(i=1)}(?:\.+{_WL.format(i=2)})?", re.ASCII)
 
 #: Spectral layers that can be read as a cube, in the order of preference.
 READABLE = ("S0", "T")

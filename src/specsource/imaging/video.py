@@ -111,7 +111,9 @@ def _stream(p: str, container: Any) -> Any:
     st = container.streams.video[0]
     if st.codec_context is None:  # an unknown or corrupt codec id: PyAV opened no decoder
         codec = getattr(getattr(st, "codec", None), "name", None) or "unknown"
-        raise ImageError(p, f"the video stream's codec ({codec}) cannot be decoded; the file may be corrupt")
+        raise ImageError(
+            p, f"the video stream's codec ({codec}) cannot be decoded; the file may be corrupt"
+        )
     st.thread_type = "AUTO"
     return st
 

@@ -31,7 +31,13 @@ def default_workers() -> int:
     return max(1, min(8, cores))
 
 
-def ordered_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int | None = None, window: int | None = None) -> Iterator[R]:
+def ordered_map(
+    fn: Callable[[T], R],
+    items: Iterable[T],
+    *,
+    workers: int | None = None,
+    window: int | None = None,
+) -> Iterator[R]:
     """``map(fn, items)`` on a thread pool, yielding results in order.
 
     Parameters

@@ -370,7 +370,6 @@ def shared_grid(grids: Sequence[Any], size_px: int = 512) -> Any:
     return ImageGrid(x0, y1, pitch, pitch, nx, ny, kind="shared")
 
 
-
 def dispersion_study(
     rayfiles: Sequence[str | os.PathLike[str]],
     output_dir: str | os.PathLike[str],

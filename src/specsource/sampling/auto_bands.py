@@ -25,6 +25,7 @@ from specsource.sampling.bands import Bands, uniform_bands
 
 __all__ = ["AutoBands", "choose_bands"]
 
+
 @dataclass(frozen=True)
 class AutoBands:
     """What ``--bands auto`` chose, and why.
@@ -160,7 +161,14 @@ def choose_bands(
 
     # e(N) falls with N (about as 1/N for smooth spectra): bisect for the first N within tolerance.
     if error(max_bands) > tolerance:
-        return AutoBands(uniform_bands(max_bands, (lo, hi)), error(max_bands), None, trimmed, int(n_pix), tolerance)
+        return AutoBands(
+            uniform_bands(max_bands, (lo, hi)),
+            error(max_bands),
+            None,
+            trimmed,
+            int(n_pix),
+            tolerance,
+        )
     lo_n, hi_n = 0, max_bands  # error(hi_n) <= tolerance; lo_n = 0 stands for "too few"
     while hi_n - lo_n > 1:
         mid = (lo_n + hi_n) // 2
@@ -169,4 +177,6 @@ def choose_bands(
         else:
             lo_n = mid
     fewer = error(hi_n - 1) if hi_n > 1 else None
-    return AutoBands(uniform_bands(hi_n, (lo, hi)), error(hi_n), fewer, trimmed, int(n_pix), tolerance)
+    return AutoBands(
+        uniform_bands(hi_n, (lo, hi)), error(hi_n), fewer, trimmed, int(n_pix), tolerance
+    )

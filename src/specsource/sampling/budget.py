@@ -105,10 +105,15 @@ def allocate_rays(
         total = int(rays)
     else:
         if not rays_per_pixel or rays_per_pixel <= 0:
-            raise OptionError("--rays-per-pixel", f"expected a positive number, got {rays_per_pixel}")
+            raise OptionError(
+                "--rays-per-pixel", f"expected a positive number, got {rays_per_pixel}"
+            )
         total = round(float(rays_per_pixel) * n_lit)
     if min_rays_per_pixel < 0:
-        raise OptionError("--min-rays-per-pixel", f"expected a non-negative whole number, got {min_rays_per_pixel}")
+        raise OptionError(
+            "--min-rays-per-pixel",
+            f"expected a non-negative whole number, got {min_rays_per_pixel}",
+        )
     floor = min_rays_per_pixel * n_lit
     if floor > total:
         raise OptionError(

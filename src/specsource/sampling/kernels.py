@@ -50,7 +50,9 @@ def geometry_vector(scene: Scene, target: Target, nx: int, ny: int) -> np.ndarra
     geo[31], geo[32] = nx, ny
     # The aperture's largest distance from the scene plane, its reach from its centre,
     # a pixel's half-diagonal.
-    centre_dist = abs(float(np.dot(np.asarray(target.center_mm) - np.asarray(scene.origin_mm), scene.n_hat)))
+    centre_dist = abs(
+        float(np.dot(np.asarray(target.center_mm) - np.asarray(scene.origin_mm), scene.n_hat))
+    )
     geo[33] = centre_dist + target.extent_along(scene.n_hat)
     geo[34] = reach
     geo[35] = 0.5 * float(np.hypot(scene.width_mm / nx, scene.height_mm / ny))

@@ -39,7 +39,14 @@ from specsource.sampling.order import (
 )
 from specsource.sampling.rng import Purpose, stream_key, uniform
 
-__all__ = ["Rgb3Generator", "Rgb3Plan", "iter_rgb3_rays", "luminance", "plan_rgb3", "rays_per_channel"]
+__all__ = [
+    "Rgb3Generator",
+    "Rgb3Plan",
+    "iter_rgb3_rays",
+    "luminance",
+    "plan_rgb3",
+    "rays_per_channel",
+]
 
 
 def rays_per_channel(code: np.ndarray, rays_per_pixel: int) -> np.ndarray:
@@ -154,11 +161,17 @@ class Rgb3Generator:
         self._counts3 = counts.reshape(-1)
         rad = np.asarray(plan.radiance, np.float64).reshape(-1)
         # Φ = w·L(C) · (cos θ / π) · (cos θ_a · A_a / r²) / N: the per-cell factor w·L(C)/(π·N).
-        self._coef3 = np.divide(rad, np.pi * self._counts3, out=np.zeros(rad.size), where=self._counts3 > 0)
+        self._coef3 = np.divide(
+            rad, np.pi * self._counts3, out=np.zeros(rad.size), where=self._counts3 > 0
+        )
         self._wl3 = np.asarray(options.wavelengths_nm, np.float64)
         self._geo = geometry_vector(scene, target, nx, ny)
         self._keys = np.array(
-            [stream_key(seed, frame, p, d) for p in (Purpose.PIXEL_POINT, Purpose.APERTURE_POINT) for d in (0, 1)],
+            [
+                stream_key(seed, frame, p, d)
+                for p in (Purpose.PIXEL_POINT, Purpose.APERTURE_POINT)
+                for d in (0, 1)
+            ],
             np.uint64,
         )
         self._order = FilePermutation.of(self.n_rays, seed=seed, frame=frame)
@@ -177,7 +190,9 @@ class Rgb3Generator:
 
 
 @nb.njit(cache=True, nogil=True)
-def _rgb3_range(start, stop, n, bits, pkeys, starts, guide, bucket, counts3, coef3, wl3, geo, keys, nx, f32, i32):  # pragma: no cover
+def _rgb3_range(
+    start, stop, n, bits, pkeys, starts, guide, bucket, counts3, coef3, wl3, geo, keys, nx, f32, i32
+):  # pragma: no cover
     m = stop - start
     # Three short loops rather than one long one: the cell look-ups of many rays are then
     # in flight at once (they miss the cache on large images), instead of one at a time.
@@ -263,4 +278,6 @@ def iter_rgb3_rays(
     """
     gen = Rgb3Generator(plan, scene, target, options, seed=seed, frame=frame)
     stop = gen.n_rays if stop is None else min(int(stop), gen.n_rays)
-    yield from in_file_order(lambda r: gen.rays(*r), max(0, int(start)), stop, chunk_rays=chunk_rays, workers=workers)
+    yield from in_file_order(
+        lambda r: gen.rays(*r), max(0, int(start)), stop, chunk_rays=chunk_rays, workers=workers
+    )

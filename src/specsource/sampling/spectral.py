@@ -154,7 +154,9 @@ class SpectralPlan:
         return np.union1d(grid, k[(k > lo) & (k < hi)])
 
 
-def mean_projected_solid_angle(scene: Scene, target: Target, nx: int, ny: int, pixels: np.ndarray) -> np.ndarray:
+def mean_projected_solid_angle(
+    scene: Scene, target: Target, nx: int, ny: int, pixels: np.ndarray
+) -> np.ndarray:
     """``F̄_p``: the target's projected solid angle averaged over each pixel (2 × 2 Gauss).
 
     Parameters
@@ -171,7 +173,9 @@ def mean_projected_solid_angle(scene: Scene, target: Target, nx: int, ny: int, p
     off = 0.5 / np.sqrt(3.0)
     for a in (0.5 - off, 0.5 + off):
         for b in (0.5 - off, 0.5 + off):
-            pts = scene.pixel_points_mm(nx, ny, rows, cols, np.full(rows.size, a), np.full(rows.size, b))
+            pts = scene.pixel_points_mm(
+                nx, ny, rows, cols, np.full(rows.size, a), np.full(rows.size, b)
+            )
             out += projected_solid_angle(pts, scene, target)
     return out / 4.0
 
@@ -189,7 +193,9 @@ class SpectralGenerator:
         Key the random numbers and the file order.
     """
 
-    def __init__(self, plan: SpectralPlan, scene: Scene, target: Target, *, seed: int, frame: int = 0) -> None:
+    def __init__(
+        self, plan: SpectralPlan, scene: Scene, target: Target, *, seed: int, frame: int = 0
+    ) -> None:
         from specsource.spectra._colorimetry import cmfs_at
 
         target.check_one_side_of(scene)
@@ -206,7 +212,9 @@ class SpectralGenerator:
         dims = [(Purpose.PIXEL_POINT, 0), (Purpose.PIXEL_POINT, 1), (Purpose.APERTURE_POINT, 0),
                 (Purpose.APERTURE_POINT, 1), (Purpose.WAVELENGTH, 0)]  # fmt: skip
         self._jitter = np.array([stream_key(seed, frame, p, d) for p, d in dims], np.uint64)
-        self._strata = np.stack([round_keys(seed, frame, Purpose.STRATUM, d, STRATUM_ROUNDS) for d in range(_DIMS)])
+        self._strata = np.stack(
+            [round_keys(seed, frame, Purpose.STRATUM, d, STRATUM_ROUNDS) for d in range(_DIMS)]
+        )
         self._accept = np.uint64(stream_key(seed, frame, Purpose.ACCEPT))
         self._retry = np.uint64(stream_key(seed, frame, Purpose.RETRY))
         self._systematic = stream_key(seed, frame, Purpose.SYSTEMATIC)
@@ -245,7 +253,9 @@ class SpectralGenerator:
 
     def _build_block(self, pix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         plan = self.plan
-        spectra = np.maximum(np.asarray(plan.model.evaluate(self._grid, index=pix), np.float64), 0.0)
+        spectra = np.maximum(
+            np.asarray(plan.model.evaluate(self._grid, index=pix), np.float64), 0.0
+        )
         if self._bands is None:
             h = np.diff(self._grid)
             cell = 0.5 * (spectra[:, 1:] + spectra[:, :-1]) * h
@@ -280,7 +290,10 @@ class SpectralGenerator:
         self._inexact[self._row_of[pix]] = inexact
         self._max_err = max(self._max_err, float(err[~inexact].max(initial=0.0)))
         fbar = mean_projected_solid_angle(self.scene, self.target, self.nx, self.ny, pix)
-        flux = np.divide(w, m, out=np.zeros_like(w), where=m > 0) * (plan.pixel_area_m2 * fbar)[:, None]
+        flux = (
+            np.divide(w, m, out=np.zeros_like(w), where=m > 0)
+            * (plan.pixel_area_m2 * fbar)[:, None]
+        )
         if plan.photometric:
             flux *= K_M * self._cmf_centres[:, 1]
         return cum, flux
@@ -322,10 +335,31 @@ class SpectralGenerator:
         gen = np.empty(m, np.uint64)
         pix = np.empty(m, np.int64)
         c = self._cells
-        _locate(start, stop, self.n_rays, self._order.bits, self._order.keys, c.starts, c.guide, c.bucket, gen, pix)
+        _locate(
+            start,
+            stop,
+            self.n_rays,
+            self._order.bits,
+            self._order.keys,
+            c.starts,
+            c.guide,
+            c.bucket,
+            gen,
+            pix,
+        )
         ta, tb, trow = self._tables_for(pix)
         rec, f32, i32 = record_views(m)
-        common = (gen, pix, trow, c.starts, self.nx, self._geo, self._jitter, self._strata, self._stratified)
+        common = (
+            gen,
+            pix,
+            trow,
+            c.starts,
+            self.nx,
+            self._geo,
+            self._jitter,
+            self._strata,
+            self._stratified,
+        )
         if self._bands is not None:
             _banded(*common, ta, tb, self._centres, self._accept, self._retry, f32, i32)
             return RayBatch.from_records(rec)
@@ -384,7 +418,24 @@ def _g_bound(geo, row, col):  # pragma: no cover
 
 
 @nb.njit(cache=True, nogil=True)
-def _banded(gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cum, flux, centres, accept, retry, f32, i32):  # pragma: no cover
+def _banded(
+    gen,
+    pix,
+    trow,
+    starts,
+    nx,
+    geo,
+    jitter,
+    strata,
+    stratified,
+    cum,
+    flux,
+    centres,
+    accept,
+    retry,
+    f32,
+    i32,
+):  # pragma: no cover
     nb_ = centres.size
     # Rays of one pixel together: its table row stays in cache (results do not change).
     order = locality_order(gen, np.uint64(starts[-1]))
@@ -408,7 +459,10 @@ def _banded(gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cum, fl
         bound = _g_bound(geo, row, col)
         y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
         tries = 0
-        while uniform(accept, mix64(g + np.uint64(tries) * np.uint64(0x9E3779B97F4A7C15))) * bound >= gw:
+        while (
+            uniform(accept, mix64(g + np.uint64(tries) * np.uint64(0x9E3779B97F4A7C15))) * bound
+            >= gw
+        ):
             tries += 1
             if tries >= MAX_TRIES:
                 break
@@ -431,7 +485,9 @@ def _banded(gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cum, fl
 
 
 @nb.njit(cache=True, nogil=True)
-def _continuous(gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cdf, grid, lam, f32, i32):  # pragma: no cover
+def _continuous(
+    gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cdf, grid, lam, f32, i32
+):  # pragma: no cover
     last = grid.size - 1
     # Rays of one pixel together: its table row stays in cache (results do not change).
     order = locality_order(gen, np.uint64(starts[-1]))
@@ -527,6 +583,8 @@ def iter_spectral_rays(
     """
     gen = SpectralGenerator(plan, scene, target, seed=seed, frame=frame)
     stop = gen.n_rays if stop is None else min(int(stop), gen.n_rays)
-    yield from in_file_order(lambda r: gen.rays(*r), max(0, int(start)), stop, chunk_rays=chunk_rays, workers=workers)
+    yield from in_file_order(
+        lambda r: gen.rays(*r), max(0, int(start)), stop, chunk_rays=chunk_rays, workers=workers
+    )
     if plan.bands is not None:
         plan.match[:] = [gen.match_report()]

@@ -145,9 +145,9 @@ def plan_spectral(
         cm = colorimetry(pixels.colourspace)
         if pixels.interpretation == "emission" and not measured:
             # The image's own colour: XYZ = M·rgb, scaled like the spectra (white: Y = Y_w / 683).
-            target_xyz = (
-                np.asarray(flat, np.float64) @ np.asarray(cm.rgb_to_xyz).T
-            ) * float(model.radiance_scale)
+            target_xyz = (np.asarray(flat, np.float64) @ np.asarray(cm.rgb_to_xyz).T) * float(
+                model.radiance_scale
+            )
         else:
             target_xyz = np.zeros((nx * ny, 3))
             if hasattr(model, "xyz"):  # per-node tables or closed forms, O(1) a pixel

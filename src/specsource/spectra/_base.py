@@ -158,9 +158,7 @@ def check_range(range_nm: tuple[float, float] | None) -> tuple[float, float]:
     lo, hi = (float(v) for v in range_nm)
     dlo, dhi = WAVELENGTH_DOMAIN_NM
     if not (np.isfinite(lo) and np.isfinite(hi) and dlo <= lo < hi <= dhi):
-        raise OptionError(
-            "range_nm", f"{range_nm!r}; expected lo < hi within {dlo:g}–{dhi:g} nm"
-        )
+        raise OptionError("range_nm", f"{range_nm!r}; expected lo < hi within {dlo:g}–{dhi:g} nm")
     return lo, hi
 
 
@@ -463,7 +461,6 @@ class SpectralCoefficients(ABC):
             out *= f.astype(self.dtype)
         return out.reshape(shape)
 
-
     # ------------------------------------------------------------------
     # Per-pixel integrals
     # ------------------------------------------------------------------
@@ -479,7 +476,9 @@ class SpectralCoefficients(ABC):
             flat = np.where(flat < 0, flat + n, flat)
         return flat, shape
 
-    def radiance_weights(self, range_nm: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def radiance_weights(
+        self, range_nm: tuple[float, float] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The reference quadrature of :meth:`integrated_radiance`, factor included.
 
         Parameters
@@ -516,7 +515,9 @@ class SpectralCoefficients(ABC):
         return grid, (W if f is None else W * f[:, None])
 
     def integrated_radiance_dense(
-        self, range_nm: tuple[float, float] | None = None, index: npt.ArrayLike | slice | None = None
+        self,
+        range_nm: tuple[float, float] | None = None,
+        index: npt.ArrayLike | slice | None = None,
     ) -> np.ndarray:
         """The reference of :meth:`integrated_radiance`: dense 1 nm spectra, trapezoid.
 
@@ -565,7 +566,9 @@ class SpectralCoefficients(ABC):
         return out.reshape(*shape, 3)
 
     def integrated_radiance(
-        self, range_nm: tuple[float, float] | None = None, index: npt.ArrayLike | slice | None = None
+        self,
+        range_nm: tuple[float, float] | None = None,
+        index: npt.ArrayLike | slice | None = None,
     ) -> np.ndarray:
         """``∫ max(L_p(λ), 0) dλ`` over a range, per pixel, without dense spectra.
 
@@ -731,7 +734,9 @@ class BasisCoefficients(SpectralCoefficients):
         return out
 
     def integrated_radiance(
-        self, range_nm: tuple[float, float] | None = None, index: npt.ArrayLike | slice | None = None
+        self,
+        range_nm: tuple[float, float] | None = None,
+        index: npt.ArrayLike | slice | None = None,
     ) -> np.ndarray:
         """``∫ max(L, 0) dλ`` per pixel: basis integrals, exact (see :meth:`may_be_negative`).
 

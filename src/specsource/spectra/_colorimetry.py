@@ -74,6 +74,7 @@ K_M_LM_PER_W: float = 683.0
 _OBSERVER = "CIE 1931 2 Degree Standard Observer"
 _D_SERIES = {"D50", "D55", "D60", "D65", "D75"}
 
+
 def _spectral_colourspaces() -> dict[str, tuple[str, str]]:
     out = {}
     for name, white in SPECTRAL_WHITES.items():
@@ -180,7 +181,9 @@ def cmfs_at(wavelengths_nm: npt.ArrayLike) -> np.ndarray:
     """
     wl, values = _cmf_table()
     lam = np.asarray(wavelengths_nm, np.float64)
-    return np.stack([np.interp(lam, wl, values[:, k], left=0.0, right=0.0) for k in range(3)], axis=-1)
+    return np.stack(
+        [np.interp(lam, wl, values[:, k], left=0.0, right=0.0) for k in range(3)], axis=-1
+    )
 
 
 def _illuminant_1nm_raw(name: str) -> np.ndarray:

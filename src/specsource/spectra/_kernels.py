@@ -290,7 +290,8 @@ def jakob_lookup(
                 for q in range(K):
                     g = K + 3 * q
                     acc[q] += wts[c] * (
-                        vals[o, q] + 0.5 * (vals[o, g] * d0 + vals[o, g + 1] * d1 + vals[o, g + 2] * d2)
+                        vals[o, q]
+                        + 0.5 * (vals[o, g] * d0 + vals[o, g + 1] * d1 + vals[o, g + 2] * d2)
                     )
             for q in range(K):
                 values_out[p, q] = acc[q] * s

@@ -29,6 +29,7 @@ __all__ = ["EMISSION_MAX", "SPREAD_MAX", "SigmoidCoefficients", "run_lookup"]
 #: Maximum component of the emission slice (pbrt-v4 and Mitsuba 3 use 0.5).
 EMISSION_MAX = 0.5
 
+
 # --------------------------------------------------------------------------
 # The per-pixel model
 # --------------------------------------------------------------------------
@@ -127,7 +128,9 @@ class SigmoidCoefficients(SpectralCoefficients):
         return out
 
     def integrated_radiance_exact(
-        self, range_nm: tuple[float, float] | None = None, index: npt.ArrayLike | slice | None = None
+        self,
+        range_nm: tuple[float, float] | None = None,
+        index: npt.ArrayLike | slice | None = None,
     ) -> np.ndarray:
         """:meth:`integrated_radiance_dense` in one compiled pass (same quadrature).
 
@@ -144,11 +147,15 @@ class SigmoidCoefficients(SpectralCoefficients):
         grid, w = self.radiance_weights(range_nm)
         out = np.empty((idx.size, 1))
         t = normalised_wavelength(grid)
-        sigmoid_sums(self.coefficients, self.scale, _index_or_all(idx, len(self)), t, w[:, None], out)
+        sigmoid_sums(
+            self.coefficients, self.scale, _index_or_all(idx, len(self)), t, w[:, None], out
+        )
         return out.reshape(shape)
 
     def integrated_radiance(
-        self, range_nm: tuple[float, float] | None = None, index: npt.ArrayLike | slice | None = None
+        self,
+        range_nm: tuple[float, float] | None = None,
+        index: npt.ArrayLike | slice | None = None,
     ) -> np.ndarray:
         """``∫ L dλ`` per pixel: per-node integrals, interpolated (or exact for refined).
 

@@ -531,9 +531,7 @@ def _file_name(cs: str, kind: str, size: int) -> str:
     return f"jakob2019_{_slug(cs)}_{kind}{size}.npz"
 
 
-def save_table(
-    table: Jakob2019Table, path: str | Path, dtype: npt.DTypeLike = np.float64
-) -> Path:
+def save_table(table: Jakob2019Table, path: str | Path, dtype: npt.DTypeLike = np.float64) -> Path:
     """Save a table as ``.npz``, atomically, with its key.
 
     Parameters
@@ -670,7 +668,6 @@ def jakob2019_table(
             )
     _TABLES[key] = table
     return table
-
 
 
 _DARK_MODES = ("scaled", "table")
@@ -866,7 +863,9 @@ def _coefficients(
     coeffs = np.empty((n, 3), dt)
     scale = np.empty(n, dt)
     if n:
-        run_lookup(rgb, None, slice_table, cube_table, None, None, np.zeros(3), coeffs, scale, False)
+        run_lookup(
+            rgb, None, slice_table, cube_table, None, None, np.zeros(3), coeffs, scale, False
+        )
     if model is not None and n:
         M = req.colorimetry.rgb_to_xyz
         grey = (rgb[:, 0] == rgb[:, 1]) & (rgb[:, 1] == rgb[:, 2])
@@ -874,7 +873,9 @@ def _coefficients(
         for a in range(0, idx.size, _CHUNK):
             sub = idx[a : a + _CHUNK]
             t = np.asarray(rgb[sub], np.float64) / scale[sub, None]
-            coeffs[sub] = refine_coefficients(model.lab(t @ M.T), coeffs[sub], model, refine, _C_MAX)
+            coeffs[sub] = refine_coefficients(
+                model.lab(t @ M.T), coeffs[sub], model, refine, _C_MAX
+            )
     return coeffs, scale
 
 
