@@ -55,6 +55,10 @@ SKIPPED: list[tuple[str, str]] = [
     ),
     (r"specsource bench -o report\.md", "the full settings grid: 147 settings, ~10 min"),
     (r"specsource bench --quick", "the quick grid: tests/bench/test_quick.py runs it (slow run)"),
+    (
+        r"--scheduler|^dask (scheduler|worker)",
+        "needs a Dask cluster and the user's frames (tests/scale runs these paths)",
+    ),
     (r"specsource bench --modes", "a sub-grid of the benchmark (minutes of measurement)"),
 ]
 

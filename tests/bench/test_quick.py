@@ -72,7 +72,10 @@ def test_stratified_is_at_least_as_good_as_random(quick):
         rnd = next(x for x in rows if x["key"] == r["key"].replace("stratified", "random"))
         slack = 1.0 if r["rays_per_pixel"] == 1 else 0.0  # one ray: nothing to stratify
         assert r["psnr_db"] >= rnd["psnr_db"] - slack, r["key"]
-        if r["rays_per_pixel"] >= 10:
+        if r["rays_per_pixel"] >= 10 and "continuous" in r["key"]:
+            # Continuous mode: stratified wavelengths and points beat independent ones.  (In
+            # band mode every pixel's power and colour are exact whatever the sampler —
+            # constant flux per (pixel, band) group — so its rendered image is the same.)
             assert r["psnr_db"] > rnd["psnr_db"] + 3, r["key"]
 
 
