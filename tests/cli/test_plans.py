@@ -83,7 +83,9 @@ def test_the_printed_estimate_is_close_to_the_real_time_on_the_example(
     out = tmp_path / f"rays{suffix}"
     result = specsource.convert(example_png, out, seed=1, on_plan=plans.append, **options)
     (plan,) = plans
-    assert 1 / 3 <= plan.estimated_seconds() / result.seconds <= 3, (plan, result.seconds)
+    est, real = plan.estimated_seconds(), result.seconds
+    # A sub-second job is printed as "about 0.x s": half a second either way is within reading.
+    assert abs(est - real) <= 0.5 or 1 / 3 <= est / real <= 3, (plan, real)
     assert 0.5 <= plan.estimated_bytes / out.stat().st_size <= 2
     assert plan.planning_seconds > 0 and plan.remaining_seconds is not None
 
