@@ -121,9 +121,19 @@ def ray_tables(
     """
     columns = (batch.x_mm, batch.y_mm, batch.z_mm, batch.l, batch.m, batch.n, batch.flux)
     n_columns = 7 if wavelength is None else 8
+    compiled = np.dtype(dtype) == np.float32 and all(
+        c.dtype == np.float32 for c in (*columns, batch.wavelength_nm)
+    )
+    if compiled:
+        from specsource.formats._scan import pack_table
+    mode = {None: 0, "nm": 1, "um": 2}[wavelength]
     for start in range(0, len(batch), block):
         stop = min(start + block, len(batch))
         table = np.empty((stop - start, n_columns), dtype)
+        if compiled:
+            pack_table(*columns, batch.wavelength_nm, start, mode, table)
+            yield table
+            continue
         for j, column in enumerate(columns):
             table[:, j] = column[start:stop]
         if wavelength == "um":

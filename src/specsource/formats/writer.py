@@ -212,6 +212,8 @@ class RayWriter(abc.ABC):
         self._fh: BinaryIO | None = None
         self.n_rays = 0
         self.n_dropped = 0
+        # The batch last returned by the compiled scan of _prepare, and its bounds.
+        self._stats: tuple[RayBatch, np.ndarray] | None = None
         self._n_seen = 0
         self._flux_sum = 0.0
         self._lo = np.full(3, np.inf)
@@ -438,6 +440,11 @@ class RayWriter(abc.ABC):
 
     def _prepare(self, batch: RayBatch) -> RayBatch:
         """Check a batch, drop zero-flux rays and renormalise the directions (float32)."""
+        fast = _scan_fast(batch)
+        if fast is not None:
+            rays, stats = fast
+            self._stats = (rays, stats)
+            return rays
         flux = batch.flux
         good = np.isfinite(flux) & (flux >= 0)
         if not good.all():
@@ -491,13 +498,23 @@ class RayWriter(abc.ABC):
     def _account(self, rays: RayBatch) -> None:
         self.n_rays += len(rays)
         self._flux_sum += float(np.sum(rays.flux, dtype=np.float64))
-        for axis, name in enumerate(("x_mm", "y_mm", "z_mm")):
-            values = getattr(rays, name)
-            self._lo[axis] = min(self._lo[axis], float(values.min()))
-            self._hi[axis] = max(self._hi[axis], float(values.max()))
+        known = self._stats
+        self._stats = None
         wl = rays.wavelength_nm
-        self._wl_min = min(self._wl_min, float(wl.min()))
-        self._wl_max = max(self._wl_max, float(wl.max()))
+        if known is not None and known[0] is rays:  # bounds found by the compiled scan
+            st = known[1]
+            for axis in range(3):
+                self._lo[axis] = min(self._lo[axis], float(st[axis]))
+                self._hi[axis] = max(self._hi[axis], float(st[3 + axis]))
+            self._wl_min = min(self._wl_min, float(st[6]))
+            self._wl_max = max(self._wl_max, float(st[7]))
+        else:
+            for axis, name in enumerate(("x_mm", "y_mm", "z_mm")):
+                values = getattr(rays, name)
+                self._lo[axis] = min(self._lo[axis], float(values.min()))
+                self._hi[axis] = max(self._hi[axis], float(values.max()))
+            self._wl_min = min(self._wl_min, float(wl.min()))
+            self._wl_max = max(self._wl_max, float(wl.max()))
         if self._wl_distinct is not None:
             self._wl_distinct = _merge_distinct(self._wl_distinct, wl, MAX_LISTED_WAVELENGTHS)
 
@@ -569,3 +586,34 @@ def _merge_distinct(
         if len(known) > limit:
             return None
     return known.astype(np.float32)
+
+
+def _scan_fast(batch: RayBatch) -> tuple[RayBatch, np.ndarray] | None:
+    """The checked, renormalised batch and its bounds in one compiled pass, or None when
+    some ray needs the NumPy path of :meth:`RayWriter._prepare` (an error or a drop)."""
+    from specsource.formats._scan import N_STATS, scan_normalise
+
+    if not len(batch):
+        return None
+    f32 = np.float32
+    cols = (batch.x_mm, batch.y_mm, batch.z_mm, batch.l, batch.m, batch.n, batch.flux,
+            batch.wavelength_nm)  # fmt: skip
+    if any(c.dtype != f32 for c in cols):
+        return None
+    out = np.empty((3, len(batch)), f32)
+    stats = np.empty(N_STATS)
+    if not scan_normalise(*cols, out[0], out[1], out[2], stats):
+        return None
+    rays = RayBatch(
+        x_mm=batch.x_mm,
+        y_mm=batch.y_mm,
+        z_mm=batch.z_mm,
+        l=out[0],
+        m=out[1],
+        n=out[2],
+        flux=batch.flux,
+        wavelength_nm=batch.wavelength_nm,
+        row=batch.row,
+        col=batch.col,
+    )
+    return rays, stats

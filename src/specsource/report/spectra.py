@@ -140,7 +140,7 @@ def wavelength_grid(range_nm: tuple[float, float], step_nm: float) -> NDArray[np
             f"{step_nm:g} nm gives {n} wavelengths over {lo:g}-{hi:g} nm; expected at most "
             f"{MAX_WAVELENGTHS}",
         )
-    return np.round(lo + step_nm * np.arange(n), 9)
+    return np.round(lo + step_nm * np.arange(n, dtype=np.float64), 9).astype(np.float64)
 
 
 def pixel_spectra(

@@ -20,9 +20,10 @@ ray in each of the ``n_p`` strata of every dimension, without a sort.  ``"random
 independent uniforms.
 
 *Continuous* (``bands=None``): point in the pixel and on the target uniform (stratified),
-the wavelength by inverse CDF of the pixel's spectrum (piecewise-constant density ``q``
-on the 1 nm grid), and the unbiased ``Φ = L_p(λ)/q(λ) · A_p · G / n_p`` with
-``G = cos θ·cos θ_a·A_a/r²``.
+the wavelength by inverse CDF of a density ``q`` that follows the pixel's spectrum
+(piecewise constant: the trapezoid masses of ``L_p`` on :data:`CDF_STEP_NM` steps, or on
+1 nm and the file's samples for measured spectra, plus :data:`CDF_FLOOR` of uniform), and
+the unbiased ``Φ = L_p(λ)/q(λ) · A_p · G / n_p`` with ``G = cos θ·cos θ_a·A_a/r²``.
 
 *Bands* (``N`` uniform bands, rays at the band centres; docs/spectral.md says why):
 
@@ -48,6 +49,7 @@ Photometric output multiplies each ray's flux by ``683·ȳ(λ)`` (lm).
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -80,6 +82,14 @@ __all__ = ["SpectralGenerator", "SpectralPlan", "iter_spectral_rays"]
 K_M = 683.0
 #: Wavelength step of the per-pixel tables (CDF, band integrals), nm.
 GRID_STEP_NM = 1.0
+#: Continuous mode, smooth (upsampled) spectra: step of the wavelength CDF's grid, nm.  The
+#: density ``q`` only proposes the wavelength (each ray carries the exact ``L_p(λ)/q(λ)``),
+#: so a coarser grid costs a little weight variance, not accuracy; measured spectra keep
+#: :attr:`SpectralPlan.grid_nm` (1 nm and the file's samples: no narrow line is lost).
+CDF_STEP_NM = 10.0
+#: Continuous mode: part of ``q`` spread uniformly over the range, so that ``q > 0`` wherever
+#: ``L_p`` may be (a line between two grid nodes is still drawn, with its exact weight).
+CDF_FLOOR = 1e-3
 #: Band mode: largest relative change of a band's flux the colour correction may make;
 #: a pixel needing more (its rays missed bands its colour needs) is reported as inexact.
 MAX_CORRECTION = 0.5
@@ -152,6 +162,16 @@ class SpectralPlan:
             return grid
         k = np.asarray(knots, np.float64)
         return np.union1d(grid, k[(k > lo) & (k < hi)])
+
+    @property
+    def cdf_grid_nm(self) -> np.ndarray:
+        """Continuous mode: the grid of the per-pixel wavelength CDFs — :attr:`grid_nm` for
+        measured spectra, else steps of :data:`CDF_STEP_NM` (the upsampled spectra are
+        smooth; the rays' weights are exact either way)."""
+        if getattr(self.model, "native_wavelengths_nm", None) is not None:
+            return self.grid_nm
+        lo, hi = self.range_nm
+        return np.linspace(lo, hi, max(1, math.ceil((hi - lo) / CDF_STEP_NM - 1e-9)) + 1)
 
 
 def mean_projected_solid_angle(
@@ -226,6 +246,7 @@ class SpectralGenerator:
             self._cmf_centres = cmfs_at(self._centres)
             width = 2 * plan.bands.n
         else:
+            self._grid = plan.cdf_grid_nm
             width = self._grid.size
         # Per-pixel tables: rows of the lit pixels, kept for the whole image when they fit.
         self._lit = np.flatnonzero(counts > 0)
@@ -253,20 +274,16 @@ class SpectralGenerator:
 
     def _build_block(self, pix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         plan = self.plan
+        if self._bands is None:
+            values = np.asarray(plan.model.evaluate(self._grid, index=pix))
+            if values.dtype not in (np.float32, np.float64):
+                values = values.astype(np.float64)
+            cdf = np.empty((pix.size, self._grid.size))
+            _cdf_rows(np.ascontiguousarray(values), self._grid, CDF_FLOOR, cdf)
+            return cdf, cdf
         spectra = np.maximum(
             np.asarray(plan.model.evaluate(self._grid, index=pix), np.float64), 0.0
         )
-        if self._bands is None:
-            h = np.diff(self._grid)
-            cell = 0.5 * (spectra[:, 1:] + spectra[:, :-1]) * h
-            cdf = np.zeros((pix.size, self._grid.size))
-            np.cumsum(cell, axis=1, out=cdf[:, 1:])
-            total = cdf[:, -1:].copy()
-            flat = total[:, 0] <= 0
-            cdf /= np.where(total > 0, total, 1.0)
-            cdf[flat] = np.linspace(0.0, 1.0, self._grid.size)  # no power: a uniform density
-            cdf[:, -1] = 1.0
-            return cdf, cdf
         assert plan.target_xyz is not None  # band plans always carry their colours
         xyz = plan.target_xyz[pix]
         w0, _ = xyz_matched_weights(spectra @ self._integrate.T, xyz, self._cmf_centres)
@@ -530,6 +547,32 @@ def _continuous(
         f32[j, 6] = gw * h / (width * n)
         i32[j, 8] = row
         i32[j, 9] = col
+
+
+@nb.njit(cache=True, nogil=True)
+def _cdf_rows(values, grid, floor, out):  # pragma: no cover
+    """Per row: the CDF at the grid nodes of the density ``q`` ∝ trapezoid cell masses of
+    ``max(values, 0)`` plus ``floor`` × their total spread uniformly (uniform if no power)."""
+    m = grid.size
+    span = grid[m - 1] - grid[0]
+    for r in range(values.shape[0]):
+        total = 0.0
+        prev = max(np.float64(values[r, 0]), 0.0)
+        out[r, 0] = 0.0
+        for i in range(1, m):
+            cur = max(np.float64(values[r, i]), 0.0)
+            total += 0.5 * (prev + cur) * (grid[i] - grid[i - 1])
+            out[r, i] = total
+            prev = cur
+        if total > 0.0 and np.isfinite(total):
+            add = floor * total / span
+            norm = 1.0 / (total * (1.0 + floor))
+            for i in range(1, m):
+                out[r, i] = (out[r, i] + add * (grid[i] - grid[0])) * norm
+        else:  # no power: a uniform density
+            for i in range(1, m):
+                out[r, i] = (grid[i] - grid[0]) / span
+        out[r, m - 1] = 1.0
 
 
 @nb.njit(cache=True, nogil=True)

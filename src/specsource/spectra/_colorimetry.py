@@ -186,8 +186,9 @@ def cmfs_at(wavelengths_nm: npt.ArrayLike) -> np.ndarray:
     )
 
 
+@cache
 def _illuminant_1nm_raw(name: str) -> np.ndarray:
-    """Illuminant ``name`` at 1 nm over 360–830 nm, unnormalised."""
+    """Illuminant ``name`` at 1 nm over 360–830 nm, unnormalised (read-only, cached)."""
     colour = import_colour()
     lo, hi = WAVELENGTH_DOMAIN_NM
     wl = np.arange(lo, hi + 1.0, 1.0)

@@ -1,0 +1,76 @@
+"""Compiled one-pass checks and packing for the writers (numba).
+
+:func:`scan_normalise` does in one pass what :meth:`RayWriter._prepare` and
+:meth:`RayWriter._account` do with NumPy for a batch that needs neither an error nor a
+dropped ray: check every value, renormalise the directions in float32 (the same
+operations, so the same bits) and find the bounds.  A batch it refuses goes through the
+NumPy path, which names the offending ray.  :func:`pack_table` fills a float32 table
+``x y z l m n flux [λ]`` (:func:`~specsource.formats.records.ray_tables`).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+__all__ = ["pack_table", "scan_normalise"]
+
+#: Bounds gathered by :func:`scan_normalise`: x, y, z low, x, y, z high, λ low, λ high.
+N_STATS = 8
+
+
+@nb.njit(cache=True, nogil=True)
+def scan_normalise(x, y, z, l, m, n, flux, wl, out_l, out_m, out_n, stats):  # noqa: E741  # pragma: no cover
+    """Check and renormalise a batch; False (outputs unspecified) if any ray needs the
+    NumPy path: a flux that is not finite and > 0, a non-finite position or wavelength,
+    a negative wavelength, or a direction whose float32 norm is not finite and > 0.
+
+    ``stats`` (float64, :data:`N_STATS`) receives the bounds of x, y, z and λ."""
+    inf = np.inf
+    lo0 = lo1 = lo2 = wlo = inf
+    hi0 = hi1 = hi2 = whi = -inf
+    for i in range(flux.size):
+        f = flux[i]
+        if not (f > 0 and f < inf):
+            return False
+        a, b, c, w = x[i], y[i], z[i], wl[i]
+        if not (np.isfinite(a) and np.isfinite(b) and np.isfinite(c) and w >= 0 and w < inf):
+            return False
+        p, q, r = l[i], m[i], n[i]
+        norm = np.sqrt(p * p + q * q + r * r)
+        if not (norm > 0 and norm < inf):
+            return False
+        out_l[i] = p / norm
+        out_m[i] = q / norm
+        out_n[i] = r / norm
+        lo0 = min(lo0, a)
+        hi0 = max(hi0, a)
+        lo1 = min(lo1, b)
+        hi1 = max(hi1, b)
+        lo2 = min(lo2, c)
+        hi2 = max(hi2, c)
+        wlo = min(wlo, w)
+        whi = max(whi, w)
+    stats[0], stats[1], stats[2], stats[3] = lo0, lo1, lo2, hi0
+    stats[4], stats[5], stats[6], stats[7] = hi1, hi2, wlo, whi
+    return True
+
+
+@nb.njit(cache=True, nogil=True)
+def pack_table(x, y, z, l, m, n, flux, wl, start, wavelength, out):  # noqa: E741  # pragma: no cover
+    """Rows ``start:start + len(out)`` as ``x y z l m n flux`` and, for ``wavelength`` 1,
+    λ in nm, for 2 λ/1000 in float32 (µm); 0: seven columns."""
+    thousand = np.float32(1000.0)
+    for j in range(out.shape[0]):
+        i = start + j
+        out[j, 0] = x[i]
+        out[j, 1] = y[i]
+        out[j, 2] = z[i]
+        out[j, 3] = l[i]
+        out[j, 4] = m[i]
+        out[j, 5] = n[i]
+        out[j, 6] = flux[i]
+        if wavelength == 1:
+            out[j, 7] = wl[i]
+        elif wavelength == 2:
+            out[j, 7] = wl[i] / thousand

@@ -1,0 +1,52 @@
+"""Continuous mode's wavelength CDF: its grid and its density (sampling/spectral.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from specsource.sampling import spectral
+from specsource.sampling.spectral import CDF_FLOOR, CDF_STEP_NM, _cdf_rows
+
+
+def test_cdf_is_trapezoid_masses_plus_a_uniform_floor() -> None:
+    grid = np.array([380.0, 400.0, 450.0, 500.0])
+    values = np.array([[1.0, 3.0, -2.0, 0.5]], np.float32)  # negative values count as 0
+    out = np.empty((1, 4))
+    _cdf_rows(values, grid, 0.01, out)
+    v = np.maximum(values[0].astype(float), 0)
+    masses = 0.5 * (v[1:] + v[:-1]) * np.diff(grid)
+    total = masses.sum()
+    masses = masses + 0.01 * total * np.diff(grid) / (grid[-1] - grid[0])
+    expect = np.concatenate([[0.0], np.cumsum(masses) / masses.sum()])
+    np.testing.assert_allclose(out[0], expect, rtol=1e-15, atol=1e-15)
+    assert np.all(np.diff(out[0]) > 0)  # q > 0 in every cell, even where L = 0 at both ends
+
+
+@pytest.mark.parametrize("bad", [0.0, np.nan])
+def test_a_row_without_power_gets_a_uniform_density(bad: float) -> None:
+    grid = np.linspace(400.0, 700.0, 7)
+    out = np.empty((1, 7))
+    _cdf_rows(np.full((1, 7), bad), grid, CDF_FLOOR, out)
+    np.testing.assert_allclose(out[0], np.linspace(0, 1, 7), atol=1e-15)
+
+
+def test_upsampled_spectra_use_the_coarse_grid_measured_ones_their_samples() -> None:
+    class Smooth:
+        pass
+
+    class Measured:
+        native_wavelengths_nm = np.array([500.0, 589.3, 601.0])
+
+    def plan(model: object) -> spectral.SpectralPlan:
+        return spectral.SpectralPlan(
+            counts=np.ones((1, 1), np.int64), model=model, target_xyz=None,
+            range_nm=(380.0, 780.0), bands=None, sampler="stratified", photometric=False,
+            pixel_area_m2=1.0,
+        )  # fmt: skip
+
+    coarse = plan(Smooth()).cdf_grid_nm
+    assert coarse[0] == 380.0 and coarse[-1] == 780.0
+    np.testing.assert_allclose(np.diff(coarse), CDF_STEP_NM)
+    fine = plan(Measured()).cdf_grid_nm
+    assert 589.3 in fine and 601.0 in fine and fine.size == 401 + 1  # 589.3 is new
