@@ -81,7 +81,7 @@ GOLDEN: dict[str, str] = {
     "spectra-exr": "e91eacc187ad4ee0be43f51968e20eb34923dad3e03a4333c32e5de618a46665",
     "spectral-auto-lighttools": "81047f514cade4c92e267be50ff13815bba7c13828563653e7e45db980eca9ff",
     "spectral-bands-tm25": "4057a963eb1a80a872d2211a3dafa178df8149f7333d8a7cd75104e7079c4b99",
-    "spectral-continuous-zemax": "e48ea81ec365aa2a4e6c8b194f656418c1c48d4bbcc9378bd2e48e0d7d6405aa",
+    "spectral-continuous-zemax": "9dc02d4a6f0abbcfb67e6e97a19470e3450c2acb44645e5c9ccfc6fc87dc55dc",
     "spectral-otsu-rect-zemax": "c43b4ca00c5a1314d36eee30f7f0ae1b5873f412bc8003cbd353452fdd1c61f5",
     "spectral-photometric-tracepro": "2a37327cb567f11f6d883f4663c2f97df29e2c1df66afffe7ff4b5a74be40a41",
     "spectral-reflectance-npy": "6e5262f007aa4ce82cf8b2e056d050f031c0d54f6e8b664dd98e434760e5ca02",

@@ -248,6 +248,8 @@ class SpectralGenerator:
         else:
             self._grid = plan.cdf_grid_nm
             width = self._grid.size
+        # Sigmoid spectra (jakob2019): each ray computes its pixel's CDF in the kernel.
+        self._sigmoid = _sigmoid_inputs(plan.model) if plan.bands is None else None
         # Per-pixel tables: rows of the lit pixels, kept for the whole image when they fit.
         self._lit = np.flatnonzero(counts > 0)
         self._row_of = np.full(counts.size, -1, np.int64)
@@ -337,7 +339,7 @@ class SpectralGenerator:
         """File positions ``start:stop`` (the same rays whatever else is generated)."""
         if not 0 <= start <= stop <= self.n_rays:
             raise ValueError(f"rays {start}:{stop} outside 0:{self.n_rays}")
-        if not self._cache and stop - start > RANGE_TABLE_RAYS:
+        if self._sigmoid is None and not self._cache and stop - start > RANGE_TABLE_RAYS:
             # Tables per range: build them for a bounded number of rays at a time (the rays
             # of a range do not depend on how it is split).
             parts = [
@@ -364,8 +366,10 @@ class SpectralGenerator:
             gen,
             pix,
         )
-        ta, tb, trow = self._tables_for(pix)
         rec, f32, i32 = record_views(m)
+        if self._sigmoid is not None:
+            return self._sigmoid_rays(gen, pix, rec, f32, i32)
+        ta, tb, trow = self._tables_for(pix)
         common = (
             gen,
             pix,
@@ -392,6 +396,138 @@ class SpectralGenerator:
         f32[:, 6] = flux
         f32[:, 7] = lam
         return RayBatch.from_records(rec)
+
+    def _sigmoid_rays(
+        self, gen: np.ndarray, pix: np.ndarray, rec: np.ndarray, f32: np.ndarray, i32: np.ndarray
+    ) -> RayBatch:
+        """Continuous mode for sigmoid spectra: no tables, every ray on its own."""
+        assert self._sigmoid is not None
+        coef, scale, factor = self._sigmoid
+        lam = np.empty(gen.size)
+        _continuous_sigmoid(
+            gen, pix, self._cells.starts, self.nx, self._geo, self._jitter, self._strata,
+            self._stratified, coef, scale, factor, self._grid, CDF_FLOOR,
+            float(self.plan.pixel_area_m2), lam, f32, i32,
+        )  # fmt: skip
+        if self.plan.photometric:
+            from specsource.spectra._colorimetry import cmfs_at
+
+            f32[:, 6] = f32[:, 6] * (K_M * cmfs_at(lam)[:, 1])
+        f32[:, 7] = lam
+        return RayBatch.from_records(rec)
+
+
+def _sigmoid_inputs(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """A sigmoid model's coefficients, scale and its factor (illuminant × radiance scale)
+    on the 1 nm grid from :data:`FACTOR_START_NM`, or None for any other model."""
+    from specsource.spectra._sigmoid_model import SigmoidCoefficients
+
+    if type(model) is not SigmoidCoefficients:
+        return None
+    wl = np.arange(FACTOR_START_NM, FACTOR_STOP_NM + 1.0)
+    f = model._factor(wl)
+    factor = np.ones(wl.size) if f is None else np.asarray(f, np.float64)
+    return model.coefficients, model.scale, np.ascontiguousarray(factor)
+
+
+#: The 1 nm table of a sigmoid model's factor covers these wavelengths (the models' domain).
+FACTOR_START_NM, FACTOR_STOP_NM = 360.0, 830.0
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _factor_at(factor, lam):  # pragma: no cover
+    """The factor at ``λ``, linear between its 1 nm nodes."""
+    u = lam - FACTOR_START_NM
+    i = min(max(int(np.floor(u)), 0), factor.size - 2)
+    w = u - i
+    return (1.0 - w) * factor[i] + w * factor[i + 1]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _sigmoid_value(coef, scale, factor, p, lam):  # pragma: no cover
+    """``scale_p · S(t(λ); c_p) · factor(λ)``."""
+    t = (lam - 360.0) / (780.0 - 360.0)
+    x = (np.float64(coef[p, 0]) * t + coef[p, 1]) * t + coef[p, 2]
+    s = 0.5 + 0.5 * x / np.sqrt(1.0 + x * x)
+    return scale[p] * s * _factor_at(factor, lam)
+
+
+@nb.njit(cache=True, nogil=True)
+def _continuous_sigmoid(
+    gen, pix, starts, nx, geo, jitter, strata, stratified, coef, scale, factor, grid, floor,
+    area, lam, f32, i32,
+):  # fmt: skip  # pragma: no cover
+    """:func:`_continuous` with the pixel's CDF (:func:`_cdf_rows` of its sigmoid spectrum on
+    ``grid``) built per ray, and the flux ``L_p(λ)/q(λ) · A_p · G/n_p`` in full."""
+    m = grid.size
+    span = grid[m - 1] - grid[0]
+    cdf = np.empty(m)
+    val = np.empty(m)
+    # The nodes' t and factor, as _sigmoid_value computes them.
+    tn = (grid - 360.0) / (780.0 - 360.0)
+    fn = np.empty(m)
+    for c in range(m):
+        fn[c] = _factor_at(factor, grid[c])
+    last = -1
+    order = locality_order(gen, np.uint64(starts[-1]))
+    for i in range(gen.size):
+        j = order[i]
+        g = gen[j]
+        p = pix[j]
+        k = np.int64(g) - starts[p]
+        n = starts[p + 1] - starts[p]
+        row = p // nx
+        col = p - row * nx
+        a = _dim(0, g, k, n, p, jitter, strata, stratified)
+        b = _dim(1, g, k, n, p, jitter, strata, stratified)
+        u1 = _dim(2, g, k, n, p, jitter, strata, stratified)
+        u2 = _dim(3, g, k, n, p, jitter, strata, stratified)
+        uw = _dim(4, g, k, n, p, jitter, strata, stratified)
+        y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
+        if p != last:  # the pixel's CDF (rays of one pixel are adjacent in this order)
+            last = p
+            c0, c1, c2, sc = np.float64(coef[p, 0]), coef[p, 1], coef[p, 2], scale[p]
+            for c in range(m):
+                t = tn[c]
+                x = (c0 * t + c1) * t + c2
+                val[c] = sc * (0.5 + 0.5 * x / np.sqrt(1.0 + x * x)) * fn[c]
+            total = 0.0
+            cdf[0] = 0.0
+            for c in range(1, m):
+                total += 0.5 * (val[c - 1] + val[c]) * (grid[c] - grid[c - 1])
+                cdf[c] = total
+            if total > 0.0 and np.isfinite(total):
+                add = floor * total / span
+                norm = 1.0 / (total * (1.0 + floor))
+                for c in range(1, m):
+                    cdf[c] = (cdf[c] + add * (grid[c] - grid[0])) * norm
+            else:
+                for c in range(1, m):
+                    cdf[c] = (grid[c] - grid[0]) / span
+            cdf[m - 1] = 1.0
+        lo = 0
+        hi = m - 2
+        while lo < hi:
+            mid = (lo + hi + 1) >> 1
+            if cdf[mid] <= uw:
+                lo = mid
+            else:
+                hi = mid - 1
+        width = cdf[lo + 1] - cdf[lo]
+        h = grid[lo + 1] - grid[lo]
+        frac = min(max((uw - cdf[lo]) / width, 0.0), 1.0)
+        wl = grid[lo] + frac * h
+        lam[j] = wl
+        value = _sigmoid_value(coef, scale, factor, p, wl)
+        f32[j, 0] = y0
+        f32[j, 1] = y1
+        f32[j, 2] = y2
+        f32[j, 3] = d0
+        f32[j, 4] = d1
+        f32[j, 5] = d2
+        f32[j, 6] = gw * h / (width * n) * value * area
+        i32[j, 8] = row
+        i32[j, 9] = col
 
 
 @nb.njit(cache=True, nogil=True)
