@@ -83,8 +83,8 @@ GOLDEN: dict[str, str] = {
     "spectral-bands-tm25": "4057a963eb1a80a872d2211a3dafa178df8149f7333d8a7cd75104e7079c4b99",
     "spectral-continuous-zemax": "9dc02d4a6f0abbcfb67e6e97a19470e3450c2acb44645e5c9ccfc6fc87dc55dc",
     "spectral-otsu-rect-zemax": "c43b4ca00c5a1314d36eee30f7f0ae1b5873f412bc8003cbd353452fdd1c61f5",
-    "spectral-photometric-tracepro": "2a37327cb567f11f6d883f4663c2f97df29e2c1df66afffe7ff4b5a74be40a41",
-    "spectral-reflectance-npy": "6e5262f007aa4ce82cf8b2e056d050f031c0d54f6e8b664dd98e434760e5ca02",
+    "spectral-photometric-tracepro": "df0cce9a4a80fa2db57f1eec7c243c0c7a7b1df9b6c6d91bd4e932258bbe8214",
+    "spectral-reflectance-npy": "bda99f9533f16834e6c12900f09ce91ffdb06bb06dc3972c81a74f195fffc3f3",
 }
 
 

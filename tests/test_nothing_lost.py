@@ -127,7 +127,10 @@ def test_target_out_of_reach_is_an_error(cli, tmp_path, mode):
 
 
 def test_rays_dropped_by_float32_underflow_are_a_note(tmp_path):
-    job = specsource.plan(EXAMPLE, scene_width=1e15, seed=1)
+    # a 1.5e14 mm scene: rgb3's rays from the edge carry less than float32's smallest
+    # subnormal (the spectral generator keeps fluxes in float64 until the end, so only a
+    # flux truly below 1.4e-45 W becomes 0)
+    job = specsource.plan(EXAMPLE, mode="rgb3", scene_width=1.5e14, seed=1)
     result = job.write(tmp_path / "o.npy")
     dropped = job.n_rays - result.n_rays
     assert dropped > 0

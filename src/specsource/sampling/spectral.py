@@ -385,10 +385,12 @@ class SpectralGenerator:
             _banded(*common, ta, tb, self._centres, self._accept, self._retry, f32, i32)
             return RayBatch.from_records(rec)
         lam = np.empty(m)
-        _continuous(*common, ta, self._grid, lam, f32, i32)
-        # Φ = L_p(λ)/q(λ) · A_p · G/n_p: the kernel wrote A_p·G/(n_p·q); L_p(λ) from the model.
+        weight = np.empty(m)
+        _continuous(*common, ta, self._grid, lam, weight, f32, i32)
+        # Φ = L_p(λ)/q(λ) · A_p · G/n_p: the kernel gave G/(n_p·q); L_p(λ) from the model
+        # (in float64 until the end: G alone may be below float32's range).
         value = np.asarray(self.plan.model.evaluate_at(lam, pix), np.float64)
-        flux = f32[:, 6].astype(np.float64) * value * self.plan.pixel_area_m2
+        flux = weight * value * self.plan.pixel_area_m2
         if self.plan.photometric:
             from specsource.spectra._colorimetry import cmfs_at
 
@@ -639,7 +641,7 @@ def _banded(
 
 @nb.njit(cache=True, nogil=True)
 def _continuous(
-    gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cdf, grid, lam, f32, i32
+    gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cdf, grid, lam, weight, f32, i32
 ):  # pragma: no cover
     last = grid.size - 1
     # Rays of one pixel together: its table row stays in cache (results do not change).
@@ -680,7 +682,7 @@ def _continuous(
         f32[j, 4] = d1
         f32[j, 5] = d2
         # G/(n·q) with q = width/h; the caller multiplies by L_p(λ)·A_p.
-        f32[j, 6] = gw * h / (width * n)
+        weight[j] = gw * h / (width * n)
         i32[j, 8] = row
         i32[j, 9] = col
 
