@@ -172,7 +172,7 @@ def select_layer(image: Image, layer: str | None = None) -> Image:
         # EXR convention allows a layer to share the unnamed alpha.
         alpha = groups.get("", {}).get("a")
     order = [*colour, *([alpha] if alpha is not None else [])]
-    names = ("Y",) if grey else ("R", "G", "B")
+    names: tuple[str, ...] = ("Y",) if grey else ("R", "G", "B")
     names = (*names, "A") if alpha is not None else names
     if order == list(range(image.channels)) and names == image.channel_names:
         return image

@@ -140,7 +140,8 @@ def wavelength_grid(range_nm: tuple[float, float], step_nm: float) -> NDArray[np
             f"{step_nm:g} nm gives {n} wavelengths over {lo:g}-{hi:g} nm; expected at most "
             f"{MAX_WAVELENGTHS}",
         )
-    return np.round(lo + step_nm * np.arange(n), 9)
+    grid: NDArray[np.float64] = np.round(lo + step_nm * np.arange(n, dtype=np.float64), 9)
+    return grid
 
 
 def pixel_spectra(
