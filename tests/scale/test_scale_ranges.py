@@ -163,3 +163,84 @@ def test_cancelling_leaves_no_parts(client, tmp_path, example_png):
     while any(k.startswith("specsource-range") for k in client.who_has()):
         assert time.monotonic() < deadline, "range tasks left on the cluster"
         time.sleep(0.1)
+
+
+#: A 10¹⁵ mm scene seen through a 3 mm target: ~30 % of the rays carry a flux below
+#: float32's range (0 once written) and are dropped, in every range of 1 000.
+UNDERFLOW = {"rays": 8000, "seed": 1, "chunk-rays": 250, "scene-width": 1e15, "target-radius": 3}
+
+
+def _dropped_note(dropped, planned, output, held):
+    return (
+        f"{dropped} of {planned} rays carried a flux too small for float32 (0 once written) and "
+        f"were dropped; {output} holds {held} rays"
+    )
+
+
+def test_zero_flux_rays_dropped_in_range_tasks_are_the_serial_note(client, tmp_path, example_png):
+    import specsource
+
+    cfg = build_config(UNDERFLOW)
+    job = specsource.plan(example_png, config=cfg)
+    zero = [
+        sum(int((b.flux == 0).sum()) for b in job.rays(a, b))
+        for a, b in [(a, a + 1000) for a in range(0, 8000, 1000)]
+    ]
+    assert all(zero), zero  # every range task leaves gaps for the client to close
+    out = tmp_path / "o.sdf"
+    [one] = convert_frames([FrameSpec(example_png, out)], cfg)
+    serial, serial_record = out.read_bytes(), _record(out)
+    out.unlink()
+    out.with_name("o.sdf.json").unlink()
+    [many] = convert_frames([FrameSpec(example_png, out)], cfg, scheduler=client, task_rays=1000)
+    assert many.error is None and many.tasks == 8
+    assert out.read_bytes() == serial and _record(out) == serial_record
+    assert many.result.n_rays == one.result.n_rays == 8000 - sum(zero)
+    note = _dropped_note(sum(zero), 8000, out, 8000 - sum(zero))
+    assert one.result.notes[-1] == note
+    assert many.result.notes == one.result.notes
+    assert not leftovers(tmp_path)
+
+
+def test_the_dropped_rays_note_is_in_the_json_row_of_the_frame(client, tmp_path, cli, example_png):
+    args = ["convert", example_png, "-o", tmp_path / "o.sdf", "--json"]
+    args += [f"--{k}={v}" for k, v in UNDERFLOW.items()]
+    r = cli(*args)  # the plain command: in this process
+    assert r.code == 0, r.err
+    serial, out = json.loads(r.out), tmp_path / "o.sdf"
+    r = cli(*args, "--scheduler", client.scheduler.address, "--task-rays", "1000")
+    assert r.code == 0, r.err
+    spread = json.loads(r.out)
+    assert spread["tasks"] == 8 and spread["n_rays"] == serial["n_rays"] < 8000
+    note = _dropped_note(8000 - serial["n_rays"], 8000, out, serial["n_rays"])
+    assert note in serial["notes"] and spread["notes"] == serial["notes"]
+
+
+@pytest.mark.filterwarnings("ignore::specsource.errors.SpecsourceWarning")
+def test_every_ray_dropped_fails_the_frame_as_serially_and_leaves_nothing(
+    client, tmp_path, example_png
+):
+    cfg = build_config({**UNDERFLOW, "target-radius": 3e-5})  # no ray above float32's range
+    out = tmp_path / "o.sdf"
+    messages = []
+    for scheduler in ("threads", client):
+        with pytest.raises(SpecsourceError) as err:
+            convert_frames([FrameSpec(example_png, out)], cfg, scheduler=scheduler, task_rays=1000)
+        messages.append(str(err.value))
+        assert sorted(p.name for p in tmp_path.iterdir()) == []
+    expected = (
+        f"frame 0 ({example_png}): {out}: 8000 of 8000 rays carried a flux too small for float32 "
+        "(0 once written) and were dropped, leaving no ray; pass --allow-empty to write it anyway"
+    )
+    assert messages == [expected, expected]
+    [kept] = convert_frames(
+        [FrameSpec(example_png, tmp_path / "k.sdf")], cfg, scheduler=client, task_rays=1000,
+        keep_going=True,
+    )  # fmt: skip
+    assert kept.error == messages[0].replace("o.sdf", "k.sdf") and not leftovers(tmp_path)
+    cfg = build_config({**UNDERFLOW, "target-radius": 3e-5, "allow-empty": True})
+    [one] = convert_frames([FrameSpec(example_png, out)], cfg)
+    serial = out.read_bytes()
+    [many] = convert_frames([FrameSpec(example_png, out)], cfg, scheduler=client, task_rays=1000)
+    assert out.read_bytes() == serial and many.result.n_rays == one.result.n_rays == 0
+    assert many.result.notes == one.result.notes

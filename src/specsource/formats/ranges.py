@@ -225,18 +225,27 @@ def compact(writer: RayWriter, ranges: Sequence[RangeTotals]) -> None:
     fh.flush()
     head = writer.header_bytes
     pos = head
-    for r in ranges:
-        slot = head + r.start * record
-        if slot != pos and r.nbytes:
-            done = 0
-            while done < r.nbytes:
-                n = min(_COPY, r.nbytes - done)
-                fh.seek(slot + done)
-                data = fh.read(n)
-                fh.seek(pos + done)
-                fh.write(data)
-                done += n
-        pos += r.nbytes
+    src: IO[bytes] | None = None  # the writer's file is write-only: read through another handle
+    try:
+        for r in ranges:
+            slot = head + r.start * record
+            if slot != pos and r.nbytes:
+                if src is None:
+                    src = open(temp_path(writer), "rb")  # closed below
+                done = 0
+                while done < r.nbytes:  # towards the start: never over bytes still to be read
+                    n = min(_COPY, r.nbytes - done)
+                    src.seek(slot + done)
+                    data = src.read(n)
+                    if len(data) != n:
+                        raise RayFileError(writer.path, f"rays {r.start}:{r.stop} are missing")
+                    fh.seek(pos + done)
+                    fh.write(data)
+                    done += n
+            pos += r.nbytes
+    finally:
+        if src is not None:
+            src.close()
     fh.seek(pos)
     fh.truncate(pos)
 

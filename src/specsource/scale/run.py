@@ -341,6 +341,15 @@ class _Run:
             drop(fr)
             self.done(fr.index, FrameOutcome(fr.spec, error=message, tasks=len(fr.ranges)))
 
+        def finish(fr: _Frame) -> None:
+            try:
+                outcome = self._finish(fr)
+            except SpecsourceError as exc:  # e.g. every ray dropped: the frame fails, as serially
+                fail(fr, f"{fr.spec.label}: {' '.join(str(exc).split())}")
+                return
+            live.pop(fr.index)
+            self.done(fr.index, outcome)
+
         try:
             start_next()
             for fut in ac:
@@ -358,8 +367,7 @@ class _Run:
                     else:
                         self._open(client, fr, head, token, owner, ac)
                         if not fr.ranges:
-                            self._finish(client, fr)
-                            live.pop(fr.index)
+                            finish(fr)
                 else:
                     fr.results[where[2]] = fut.result()
                     self.tasks_done += 1
@@ -367,8 +375,7 @@ class _Run:
                     self.rays_done += fr.results[where[2]].totals.n_rays
                     self.report()
                     if len(fr.results) == len(fr.ranges):
-                        self._finish(client, fr)
-                        live.pop(fr.index)
+                        finish(fr)
                 start_next()
         except BaseException:
             for fr in list(live.values()):
@@ -388,6 +395,8 @@ class _Run:
         plan, spec = fr.plan, fr.spec
 
         def metadata(summary: Any) -> dict[str, Any]:
+            # called by the writer at close; raising here aborts the write (as serially)
+            dropped = _dropped_note(head, summary, spec.output, self.config.allow_empty)
             inexact, max_error = _combined_match(fr)
             record, notes = client.submit(
                 finish_record,
@@ -399,7 +408,7 @@ class _Run:
                 max_error,
                 pure=False,
             ).result()
-            fr.head = FrameHead(**{**head.__dict__, "notes": notes})
+            fr.head = FrameHead(**{**head.__dict__, "notes": [*notes, *dropped]})
             return record
 
         fr.writer = writer = open_writer(
@@ -430,8 +439,15 @@ class _Run:
         writer._fh.write(res.data)
         res.data = None
 
-    def _finish(self, client: Any, fr: _Frame) -> None:
-        """Every range is in: combine the totals in file order and commit the file."""
+    def _finish(self, fr: _Frame) -> FrameOutcome:
+        """Every range is in: combine the totals in file order and commit the file.
+
+        Raises
+        ------
+        SpecsourceError
+            The file cannot be committed (every ray dropped as zero-flux without
+            ``allow_empty``, the output changed meanwhile, …): nothing is left of it.
+        """
         from specsource.formats.ranges import absorb, compact
         from specsource.job import ConvertResult
 
@@ -448,6 +464,7 @@ class _Run:
         finally:
             if fr.plan is not None:
                 fr.plan.release()
+                fr.plan = None
         head = fr.head
         assert head is not None
         result = ConvertResult(
@@ -462,7 +479,35 @@ class _Run:
             frame=head.frame,
             notes=head.notes,
         )
-        self.done(fr.index, FrameOutcome(fr.spec, result=result, tasks=len(fr.ranges)))
+        return FrameOutcome(fr.spec, result=result, tasks=len(fr.ranges))
+
+
+def _dropped_note(head: FrameHead, summary: Any, output: Path, allow_empty: bool) -> list[str]:
+    """The note on the zero-flux rays the ranges dropped, as a list of 0 or 1: the serial
+    write's (:func:`~specsource.planning_checks.dropped_rays`).
+
+    ``summary.n_dropped`` is the sum of the ranges' counts (added up by
+    :func:`~specsource.formats.ranges.absorb`): every planned ray is written or dropped,
+    else the ranges lost some.
+
+    Raises
+    ------
+    RayFileError
+        The ranges account for fewer or more rays than were planned.
+    EmptyOutputError
+        Every ray was dropped, without ``allow_empty``.
+    """
+    from specsource.errors import RayFileError
+    from specsource.planning_checks import dropped_rays
+
+    if summary.n_rays + summary.n_dropped != head.n_rays:
+        raise RayFileError(
+            output,
+            f"{head.n_rays} rays were planned but the range tasks wrote {summary.n_rays} "
+            f"and dropped {summary.n_dropped}",
+        )
+    note = dropped_rays(head.n_rays, summary.n_rays, output, allow_empty=allow_empty)
+    return [] if note is None else [note]
 
 
 def _combined_match(fr: _Frame) -> tuple[bytes | None, float]:
