@@ -10,6 +10,18 @@ import numpy as np
 
 W, H = 32, 24
 
+#: Job options under which a 10¹⁵ mm scene seen through a 3 mm target sends ~30 % of its rays
+#: with a flux below float32's range (0 once written: dropped), in every range of 1 000.
+UNDERFLOW = {"rays": 8000, "seed": 1, "chunk-rays": 250, "scene-width": 1e15, "target-radius": 3}
+
+
+def dropped_note(dropped: int, planned: int, output: Path, held: int) -> str:
+    """The note of a conversion whose writer dropped ``dropped`` zero-flux rays."""
+    return (
+        f"{dropped} of {planned} rays carried a flux too small for float32 (0 once written) and "
+        f"were dropped; {output} holds {held} rays"
+    )
+
 
 def sha(path: Path) -> str:
     """The sha256 of a file."""

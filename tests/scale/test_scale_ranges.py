@@ -8,7 +8,7 @@ import time
 
 import pytest
 import scalekit
-from scalekit import KillOnce, leftovers, sha, write_exr
+from scalekit import UNDERFLOW, KillOnce, dropped_note, leftovers, sha, write_exr
 
 from specsource.config import build_config
 from specsource.errors import SpecsourceError
@@ -165,18 +165,6 @@ def test_cancelling_leaves_no_parts(client, tmp_path, example_png):
         time.sleep(0.1)
 
 
-#: A 10¹⁵ mm scene seen through a 3 mm target: ~30 % of the rays carry a flux below
-#: float32's range (0 once written) and are dropped, in every range of 1 000.
-UNDERFLOW = {"rays": 8000, "seed": 1, "chunk-rays": 250, "scene-width": 1e15, "target-radius": 3}
-
-
-def _dropped_note(dropped, planned, output, held):
-    return (
-        f"{dropped} of {planned} rays carried a flux too small for float32 (0 once written) and "
-        f"were dropped; {output} holds {held} rays"
-    )
-
-
 def test_zero_flux_rays_dropped_in_range_tasks_are_the_serial_note(client, tmp_path, example_png):
     import specsource
 
@@ -196,7 +184,7 @@ def test_zero_flux_rays_dropped_in_range_tasks_are_the_serial_note(client, tmp_p
     assert many.error is None and many.tasks == 8
     assert out.read_bytes() == serial and _record(out) == serial_record
     assert many.result.n_rays == one.result.n_rays == 8000 - sum(zero)
-    note = _dropped_note(sum(zero), 8000, out, 8000 - sum(zero))
+    note = dropped_note(sum(zero), 8000, out, 8000 - sum(zero))
     assert one.result.notes[-1] == note
     assert many.result.notes == one.result.notes
     assert not leftovers(tmp_path)
@@ -212,7 +200,7 @@ def test_the_dropped_rays_note_is_in_the_json_row_of_the_frame(client, tmp_path,
     assert r.code == 0, r.err
     spread = json.loads(r.out)
     assert spread["tasks"] == 8 and spread["n_rays"] == serial["n_rays"] < 8000
-    note = _dropped_note(8000 - serial["n_rays"], 8000, out, serial["n_rays"])
+    note = dropped_note(8000 - serial["n_rays"], 8000, out, serial["n_rays"])
     assert note in serial["notes"] and spread["notes"] == serial["notes"]
 
 
