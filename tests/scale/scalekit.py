@@ -10,6 +10,22 @@ import numpy as np
 
 W, H = 32, 24
 
+#: Job options under which a 2.5·10¹⁴ mm scene in rgb3 mode sends ~25 % of its 44 471 rays
+#: with a flux below float32's smallest subnormal (0 once written: dropped), in every range of
+#: :data:`UNDERFLOW_TASK_RAYS`.
+UNDERFLOW = {"mode": "rgb3", "rays-per-pixel": 1, "seed": 1, "chunk-rays": 250,
+             "scene-width": 2.5e14}  # fmt: skip
+#: Rays of :data:`UNDERFLOW` and the range tasks that split them in 9.
+UNDERFLOW_RAYS, UNDERFLOW_TASK_RAYS = 44_471, 5_000
+
+
+def dropped_note(dropped: int, planned: int, output: Path, held: int) -> str:
+    """The note of a conversion whose writer dropped ``dropped`` zero-flux rays."""
+    return (
+        f"{dropped} of {planned} rays carried a flux too small for float32 (0 once written) and "
+        f"were dropped; {output} holds {held} rays"
+    )
+
 
 def sha(path: Path) -> str:
     """The sha256 of a file."""

@@ -6,9 +6,19 @@ from __future__ import annotations
 import json
 import time
 
+import numpy as np
 import pytest
 import scalekit
-from scalekit import KillOnce, leftovers, sha, write_exr
+from scalekit import (
+    UNDERFLOW,
+    UNDERFLOW_RAYS,
+    UNDERFLOW_TASK_RAYS,
+    KillOnce,
+    dropped_note,
+    leftovers,
+    sha,
+    write_exr,
+)
 
 from specsource.config import build_config
 from specsource.errors import SpecsourceError
@@ -163,3 +173,93 @@ def test_cancelling_leaves_no_parts(client, tmp_path, example_png):
     while any(k.startswith("specsource-range") for k in client.who_has()):
         assert time.monotonic() < deadline, "range tasks left on the cluster"
         time.sleep(0.1)
+
+
+def test_zero_flux_rays_dropped_in_range_tasks_are_the_serial_note(client, tmp_path, example_png):
+    import specsource
+
+    cfg = build_config(UNDERFLOW)
+    job = specsource.plan(example_png, config=cfg)
+    n, step = job.n_rays, UNDERFLOW_TASK_RAYS
+    assert n == UNDERFLOW_RAYS
+    zero = [
+        sum(int((b.flux == 0).sum()) for b in job.rays(a, min(n, a + step)))
+        for a in range(0, n, step)
+    ]
+    assert all(zero), zero  # every range task leaves gaps for the client to close
+    out = tmp_path / "o.sdf"
+    [one] = convert_frames([FrameSpec(example_png, out)], cfg)
+    serial, serial_record = out.read_bytes(), _record(out)
+    out.unlink()
+    out.with_name("o.sdf.json").unlink()
+    [many] = convert_frames([FrameSpec(example_png, out)], cfg, scheduler=client, task_rays=step)
+    assert many.error is None and many.tasks == 9
+    assert out.read_bytes() == serial and _record(out) == serial_record
+    assert many.result.n_rays == one.result.n_rays == n - sum(zero)
+    note = dropped_note(sum(zero), n, out, n - sum(zero))
+    assert one.result.notes[-1] == note
+    assert many.result.notes == one.result.notes
+    assert not leftovers(tmp_path)
+
+
+def test_the_dropped_rays_note_is_in_the_json_row_of_the_frame(client, tmp_path, cli, example_png):
+    args = ["convert", example_png, "-o", tmp_path / "o.sdf", "--json"]
+    args += [f"--{k}={v}" for k, v in UNDERFLOW.items()]
+    r = cli(*args)  # the plain command: in this process
+    assert r.code == 0, r.err
+    serial, out = json.loads(r.out), tmp_path / "o.sdf"
+    r = cli(*args, "--scheduler", client.scheduler.address, "--task-rays", str(UNDERFLOW_TASK_RAYS))
+    assert r.code == 0, r.err
+    spread = json.loads(r.out)
+    n = UNDERFLOW_RAYS
+    assert spread["tasks"] == 9 and spread["n_rays"] == serial["n_rays"] < n
+    note = dropped_note(n - serial["n_rays"], n, out, serial["n_rays"])
+    assert note in serial["notes"] and spread["notes"] == serial["notes"]
+
+
+@pytest.mark.filterwarnings("ignore::specsource.errors.SpecsourceWarning")
+def test_every_ray_dropped_fails_the_frame_as_serially_and_leaves_nothing(
+    tmp_path, example_png, monkeypatch
+):
+    # No physical job loses every ray at write time (the plan refuses one whose rays would all
+    # be below float32's range), so the writers drop them all here, on in-process workers.
+    import distributed
+
+    from specsource.formats import writer
+
+    real = writer.RayWriter._prepare
+    monkeypatch.setattr(
+        writer.RayWriter, "_prepare", lambda self, b: real(self, b.take(np.zeros(len(b), bool)))
+    )
+    cfg = build_config({"rays": 8000, "seed": 1, "chunk-rays": 250})
+    out = tmp_path / "o.sdf"
+    messages = []
+    with distributed.Client(
+        processes=False, n_workers=2, threads_per_worker=1, dashboard_address=None
+    ) as client:
+        for scheduler in ("threads", client):
+            with pytest.raises(SpecsourceError) as err:
+                convert_frames(
+                    [FrameSpec(example_png, out)], cfg, scheduler=scheduler, task_rays=1000
+                )
+            messages.append(str(err.value))
+            assert sorted(p.name for p in tmp_path.iterdir()) == []
+        expected = (
+            f"frame 0 ({example_png}): {out}: 8000 of 8000 rays carried a flux too small for "
+            "float32 (0 once written) and were dropped, leaving no ray; pass --allow-empty to "
+            "write it anyway"
+        )
+        assert messages == [expected, expected]
+        [kept] = convert_frames(
+            [FrameSpec(example_png, tmp_path / "k.sdf")], cfg, scheduler=client, task_rays=1000,
+            keep_going=True,
+        )  # fmt: skip
+        assert kept.error == messages[0].replace("o.sdf", "k.sdf") and not leftovers(tmp_path)
+        cfg = build_config({"rays": 8000, "seed": 1, "chunk-rays": 250, "allow-empty": True})
+        [one] = convert_frames([FrameSpec(example_png, out)], cfg)
+        serial = out.read_bytes()
+        [many] = convert_frames(
+            [FrameSpec(example_png, out)], cfg, scheduler=client, task_rays=1000
+        )
+    assert out.read_bytes() == serial and many.result.n_rays == one.result.n_rays == 0
+    assert many.result.notes == one.result.notes
