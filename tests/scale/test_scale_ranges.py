@@ -234,9 +234,13 @@ def test_every_ray_dropped_fails_the_frame_as_serially_and_leaves_nothing(
     cfg = build_config({"rays": 8000, "seed": 1, "chunk-rays": 250})
     out = tmp_path / "o.sdf"
     messages = []
-    with distributed.Client(
-        processes=False, n_workers=2, threads_per_worker=1, dashboard_address=None
-    ) as client:
+    with (
+        distributed.LocalCluster(
+            processes=False, n_workers=2, threads_per_worker=1, dashboard_address=":0",
+            silence_logs=50,
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):  # fmt: skip
         for scheduler in ("threads", client):
             with pytest.raises(SpecsourceError) as err:
                 convert_frames(
