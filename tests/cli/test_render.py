@@ -198,3 +198,37 @@ def test_study_dispersion_command(cli, rayfile, tmp_path):
     assert r.code == 2 and "--systems" in r.err
     r = cli("render", "--help")
     assert r.code == 0 and "--system" in r.out and "--exr" in r.out
+
+
+def test_study_spectral_slit_command(cli, rayfile, tmp_path):
+    out = tmp_path / "study"
+    r = cli(
+        "study", "dispersion", "--spectral-slit", "-o", out, "--systems", "ideal-chromatic",
+        "--filter", "bandpass:589:5", "--rays-per-pixel", "40", "--json",
+    )  # fmt: skip
+    assert r.code == 0, r.err
+    report = json.loads(r.out)
+    assert report["methods"] == ["jakob2019"] and set(report["scenes"]) == {"line", "notch"}
+    for scene in ("line", "notch"):
+        summary = report["scenes"][scene]["summary"]
+        assert list(summary) == [
+            f"{scene}-jakob2019",
+            f"{scene}-measured-seed2",
+            f"{scene}-measured",
+        ]
+        assert summary[f"{scene}-measured"]["delta_E2000_mean"] == 0.0
+        assert summary[f"{scene}-measured"]["misplaced_flux"] == {"ideal-chromatic": 0.0}
+        assert (out / f"{scene}.exr").is_file() and (out / f"{scene}-measured.npy").is_file()
+        assert (out / f"{scene}-jakob2019-ideal-chromatic.png").is_file()
+    # refused before anything is written
+    for args, what in (
+        (["--spectral-slit", "--slit"], "--spectral-slit"),
+        (["--spectral-slit", rayfile], "--spectral-slit"),
+        (["--spectral-slit", "--label", "a"], "--spectral-slit"),
+        (["--spectral-slit", "--method", "otsu2018"], "--method"),
+        (["--method", "jakob2019", "--slit"], "--method"),
+    ):
+        fresh = tmp_path / "refused"
+        r = cli("study", "dispersion", *args, "-o", fresh, "--systems", "ideal-chromatic")
+        assert r.code == 2 and what in r.err, (args, r.err)
+        assert not fresh.exists()

@@ -99,6 +99,12 @@ def test_filter_study_shows_the_three_colour_error(slit, tmp_path):
     de = {k: v["delta_E2000_mean"] for k, v in report["filter"]["sources"].items()}
     assert report["filter"]["reference"] == "continuous" and de["continuous"] == 0.0
     assert de["rgb3"] > 20 and de["bands31"] < 0.25 * de["rgb3"]
+    # the chromatic lens blurs each wavelength its own way: the three lines' light lands
+    # elsewhere than the spectrum's, thirty-one bands' nearly where it does
+    assert report["misplaced_flux_reference"] == "continuous"
+    moved = {k: v["ideal-chromatic"]["misplaced_flux"] for k, v in report["sources"].items()}
+    assert moved["continuous"] == 0.0 and moved["bands31"] < moved["rgb3"]
+    assert "misplaced (against continuous)" in format_study(report)
 
 
 def test_filters():

@@ -265,7 +265,7 @@ def study_dispersion_command(
     rayfiles: Annotated[
         list[Path] | None,
         typer.Argument(
-            help="Ray files of one scene (rgb3, 8 bands, 31 bands, continuous...); or use --slit."
+            help="Ray files of one scene (rgb3, 8 bands, 31 bands, continuous...); or use --slit or --spectral-slit."
         ),
     ] = None,
     slit: Annotated[
@@ -275,8 +275,28 @@ def study_dispersion_command(
             help="Make the white-slit scene and its rgb3, 8-band, 31-band and continuous sources first.",
         ),
     ] = False,
+    spectral_slit: Annotated[
+        bool,
+        typer.Option(
+            "--spectral-slit",
+            help="Make the spectral slit scenes (a 589 nm emission line; D65 with a 589 nm notch) "
+            "as spectral OpenEXR and convert each with its measured spectra and with "
+            "--ignore-spectra (its RGB preview upsampled); the measured source is the reference.",
+        ),
+    ] = False,
+    method: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--method",
+            help="--spectral-slit: upsampling method of the preview (repeat, or 'all'; "
+            "default jakob2019).",
+        ),
+    ] = None,
     rays_per_pixel: Annotated[
-        int, typer.Option("--rays-per-pixel", help="Rays per pixel of the --slit sources.")
+        int,
+        typer.Option(
+            "--rays-per-pixel", help="Rays per pixel of the --slit / --spectral-slit sources."
+        ),
     ] = 2000,
     output_dir: Annotated[
         Path, typer.Option("--output-dir", "-o", help="Where to write the sources and pictures.")
@@ -331,13 +351,23 @@ def study_dispersion_command(
     # Everything that can be refused is refused before --slit writes its sources.
     check_study_systems(system_names)
     spec = parse_filter(filter_spec) if filter_spec is not None else None
+    if method and not spectral_slit:
+        raise OptionError("--method", "chooses the upsampling of --spectral-slit's previews")
+    if spectral_slit:
+        _spectral_slit(
+            files, slit, labels, reference, method, output_dir, rays_per_pixel,
+            system_names, spec, json_output,
+        )  # fmt: skip
+        return
     if slit:
         if files:
             raise OptionError("--slit", "makes its own sources; give no ray files with it")
         made = slit_sources(output_dir, rays_per_pixel=rays_per_pixel)
         files, labels = list(made.values()), list(made)
     if not files:
-        raise OptionError("RAYFILES", "expected ray files of one scene, or --slit")
+        raise OptionError(
+            "RAYFILES", "expected ray files of one scene, or --slit or --spectral-slit"
+        )
     with sidecar_notes():
         report = dispersion_study(
             files,
@@ -352,6 +382,50 @@ def study_dispersion_command(
         print_json(report)
     else:
         print(format_study(report))
+
+
+def _spectral_slit(
+    files: list[Path],
+    slit: bool,
+    labels: list[str] | None,
+    reference: Path | None,
+    method: list[str] | None,
+    output_dir: Path,
+    rays_per_pixel: int,
+    system_names: tuple[str, ...],
+    spec: Any,
+    json_output: bool,
+) -> None:
+    """``study dispersion --spectral-slit``: measured spectra against the upsampled preview."""
+    from specsource.cli._common import print_json
+    from specsource.errors import OptionError
+    from specsource.preview.spectral_study import (
+        format_spectral_study,
+        spectral_slit_study,
+        upsampling_methods,
+    )
+
+    for given, why in (
+        (files, "give no ray files with it"),
+        (slit, "not with --slit"),
+        (labels, "names its own sources; no --label"),
+        (reference, "its reference is each scene's measured source; no --reference"),
+    ):
+        if given:
+            raise OptionError("--spectral-slit", f"makes its own sources; {why}")
+    methods = upsampling_methods(method or ["jakob2019"])
+    with sidecar_notes():
+        report = spectral_slit_study(
+            output_dir,
+            rays_per_pixel=rays_per_pixel,
+            methods=methods,
+            systems=system_names,
+            filter_spec=spec,
+        )
+    if json_output:
+        print_json(report)
+    else:
+        print(format_spectral_study(report))
 
 
 def register(app: typer.Typer) -> None:

@@ -16,7 +16,12 @@ The studies take *ray files* of one scene (the three-colour ``rgb3`` source and 
   slit, and its excess over the green band's);
 * **filter** (optional): a narrow-band or dichroic filter applied to the ray spectra
   (flux × T(λ)); the filtered picture of each source is compared pixel by pixel with a
-  reference source's (ΔE2000, CIE 1976 L*a*b* relative to each source's unfiltered white).
+  reference source's (ΔE2000, CIE 1976 L*a*b* relative to each source's unfiltered white;
+  the unfiltered pictures' ΔE2000 too, the error the source has without the filter);
+* **misplaced flux** (every system): of each source's picture, the fraction of its flux that
+  lands in the wrong rows — half the L1 distance between its row-flux profile and the
+  reference source's, each normalised to sum 1 (:func:`misplaced_flux`; 0 when the light
+  falls where the reference's does, 1 when no row holds both).
 
 :func:`slit_sources` writes the slit scene and converts it into every source variant the
 installed specsource supports; variants it cannot make yet are listed in the report.
@@ -45,6 +50,7 @@ __all__ = [
     "dispersion_study",
     "filtered",
     "format_study",
+    "misplaced_flux",
     "parse_filter",
     "prism_metrics",
     "shared_grid",
@@ -200,6 +206,41 @@ def _row_profile(result: Any) -> np.ndarray:
     return result.ray_count.sum(axis=1).astype(np.float64)
 
 
+def misplaced_flux(profile: np.ndarray, reference: np.ndarray) -> float:
+    """The fraction of ``profile``'s flux that lands where ``reference``'s does not.
+
+    ``½ Σᵢ |pᵢ − rᵢ|`` with ``p = profile / Σ profile`` and ``r = reference / Σ reference``
+    (half the L1, i.e. total-variation, distance between the two normalised profiles): the
+    least fraction of the flux that must move to other bins to turn one profile into the
+    other.  0 for proportional profiles, 1 for disjoint ones.
+
+    Parameters
+    ----------
+    profile, reference : (n,) array_like
+        Non-negative flux per bin (e.g. per picture row), on the same bins.
+
+    Returns
+    -------
+    float
+        In [0, 1].
+
+    Raises
+    ------
+    ValueError
+        Different shapes, a negative value, or a profile without flux.
+    """
+    p = np.asarray(profile, np.float64)
+    r = np.asarray(reference, np.float64)
+    if p.shape != r.shape:
+        raise ValueError(f"profiles of shapes {p.shape} and {r.shape}; expected the same bins")
+    if (p < 0).any() or (r < 0).any():
+        raise ValueError("a flux profile has negative values")
+    sp, sr = float(p.sum()), float(r.sum())
+    if not (sp > 0 and sr > 0):
+        raise ValueError("a flux profile holds no flux")
+    return min(1.0, 0.5 * float(np.abs(p / sp - r / sr).sum()))
+
+
 def _spots(profile: np.ndarray, above: np.ndarray) -> int:
     """Runs of rows above the threshold that carry at least 1 % of the flux each."""
     d = np.diff(np.r_[False, above, False].astype(np.int8))
@@ -305,15 +346,20 @@ def _filter_metrics(
 
     colour = import_colour()
     ref_f, ref_u = images[reference]
-    lab_ref = _lab(ref_f, float(ref_u[..., 1].max()) or 1.0)
+    ref_white = float(ref_u[..., 1].max()) or 1.0
+    lab_ref, lab_ref_u = _lab(ref_f, ref_white), _lab(ref_u, ref_white)
     out = {}
     for name, (xyz_f, xyz_u) in images.items():
-        lab = _lab(xyz_f, float(xyz_u[..., 1].max()) or 1.0)
+        white = float(xyz_u[..., 1].max()) or 1.0
         lit = (ref_u[..., 1] > 0) | (xyz_u[..., 1] > 0)
-        de = colour.delta_E(lab, lab_ref, method="CIE 2000")[lit] if lit.any() else np.zeros(1)
+        de = colour.delta_E(_lab(xyz_f, white), lab_ref, method="CIE 2000")
+        de_u = colour.delta_E(_lab(xyz_u, white), lab_ref_u, method="CIE 2000")
+        de, de_u = (d[lit] if lit.any() else np.zeros(1) for d in (de, de_u))
         out[name] = {
             "delta_E2000_mean": float(np.mean(de)),
             "delta_E2000_p95": float(np.percentile(de, 95)),
+            # the same without the filter: how far the source's own colours are
+            "unfiltered_delta_E2000_mean": float(np.mean(de_u)),
         }
     return out
 
@@ -399,7 +445,8 @@ def dispersion_study(
         A :class:`FilterSpec` or ``KIND:NM:NM`` for the filter study, or None.
     reference
         Ray file the filter study compares against (default: the last of ``rayfiles``,
-        which should be the continuous source).
+        which should be the continuous source).  The misplaced flux of every system is
+        measured against it too when it is one of ``rayfiles`` (the default is).
     exposure_ev
         Fixed exposure of the pictures (default: auto per picture).
 
@@ -408,7 +455,9 @@ def dispersion_study(
     dict
         JSON-friendly report: per source and system, the metrics above and the pictures;
         ``grids``: per system, the image grid all its pictures share (one scale, so their
-        spreads compare).
+        spreads compare); ``misplaced_flux_reference``: the source each system entry's
+        ``misplaced_flux`` (:func:`misplaced_flux` of the row-flux profiles, on that grid)
+        is measured against, or None.
 
     Raises
     ------
@@ -430,10 +479,12 @@ def dispersion_study(
     spec = parse_filter(filter_spec) if isinstance(filter_spec, str) else filter_spec
     out_dir = Path(output_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    ref_name = _profile_reference(paths, names, reference)
     report: dict[str, Any] = {
         "focus_wavelength_nm": focus_wavelength_nm,
         "sources": {name: {"rayfile": str(path)} for name, path in zip(names, paths, strict=True)},
         "grids": {},
+        "misplaced_flux_reference": ref_name,
     }
     for sys_name in systems:
         # Every source through this system, then one grid for all their pictures.
@@ -443,6 +494,7 @@ def dispersion_study(
             runs.append((path, system, render(path, system, grid="auto", spectral=True)))
         grid = shared_grid([r.grid for _, _, r in runs])
         report["grids"][sys_name] = grid.to_dict()
+        profiles = {}
         for name, (path, system, result) in zip(names, runs, strict=True):
             if result.grid != grid:
                 result = render(path, system, grid=grid, spectral=True)
@@ -458,9 +510,30 @@ def dispersion_study(
                 "rays_imaged": result.stats.n_reached,
                 **metrics,
             }
+            profiles[name] = _row_profile(result)
+        for name in names:
+            report["sources"][name][sys_name]["misplaced_flux"] = _misplaced_or_none(
+                profiles, name, ref_name
+            )
     if spec is not None:
         report["filter"] = _filter_study(paths, names, spec, reference, out_dir, exposure_ev)
     return report
+
+
+def _profile_reference(
+    paths: list[Path], names: list[str], reference: str | os.PathLike[str] | None
+) -> str | None:
+    """The source the misplaced flux is measured against: the filter's reference if rendered."""
+    if reference is None:
+        return names[-1]
+    ref = Path(reference).resolve()
+    return next((n for n, p in zip(names, paths, strict=True) if p.resolve() == ref), None)
+
+
+def _misplaced_or_none(profiles: dict[str, np.ndarray], name: str, ref: str | None) -> float | None:
+    if ref is None or not (profiles[name].sum() > 0 and profiles[ref].sum() > 0):
+        return None
+    return misplaced_flux(profiles[name], profiles[ref])
 
 
 def _study_system(sys_name: str, focus_wavelength_nm: float) -> Any:
@@ -516,12 +589,14 @@ def _filter_study(
 def format_study(report: dict[str, Any]) -> str:
     """A short text summary of :func:`dispersion_study`'s report."""
     lines = [f"focus / minimum deviation at {report['focus_wavelength_nm']:g} nm"]
+    ref = report.get("misplaced_flux_reference")
     for name, entry in report["sources"].items():
         lines.append(f"{name}:")
         if "prism" in entry:
             p = entry["prism"]
             lines.append(
                 f"  prism    {p['spots']} spot(s), {100 * p['band_covered_fraction']:.0f}% of the dispersed band covered"
+                + _misplaced_text(p, name, ref)
             )
         for key in ("singlet", "ideal-chromatic"):
             if key in entry:
@@ -529,6 +604,7 @@ def format_study(report: dict[str, Any]) -> str:
                 lines.append(
                     f"  {key:8s} focal shift range {s['focal_shift_range_mm']:.3f} mm, "
                     f"colour fringe excess {1000 * s['fringe_excess_mm']:.1f} µm"
+                    + _misplaced_text(s, name, ref)
                 )
     if "filter" in report:
         f = report["filter"]
@@ -538,3 +614,10 @@ def format_study(report: dict[str, Any]) -> str:
                 f"  {name}: ΔE2000 mean {m['delta_E2000_mean']:.2f}, 95% {m['delta_E2000_p95']:.2f}"
             )
     return "\n".join(lines)
+
+
+def _misplaced_text(entry: dict[str, Any], name: str, ref: str | None) -> str:
+    value = entry.get("misplaced_flux")
+    if value is None or name == ref:
+        return ""
+    return f", {100 * value:.1f}% of the flux misplaced (against {ref})"
