@@ -255,3 +255,15 @@ def test_prism_puts_the_upsampled_line_in_the_wrong_rows(tmp_path):
     prism = report["scenes"]["line"]["study"]["sources"]
     assert (tmp_path / "line-measured-prism.png").is_file()
     assert prism["line-measured"]["prism"]["dispersion_mm"] > 5  # the continuum spans 380-780
+
+
+def test_prism_without_optiland_is_refused_before_anything_is_written(tmp_path, monkeypatch):
+    from specsource.preview import systems
+
+    monkeypatch.setattr(systems, "optiland_available", lambda: False)
+    out = tmp_path / "study"
+    with pytest.raises(systems.MissingDependencyError, match="optiland"):
+        spectral_slit_study(out, systems=("prism",))
+    with pytest.raises(OptionError, match="--method"):
+        spectral_slit_study(out, methods=["otsu2018"], systems=("ideal-chromatic",))
+    assert not out.exists()

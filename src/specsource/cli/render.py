@@ -356,7 +356,7 @@ def study_dispersion_command(
     if spectral_slit:
         _spectral_slit(
             files, slit, labels, reference, method, output_dir, rays_per_pixel,
-            system_names, spec, json_output,
+            system_names, focus_wavelength, spec, json_output,
         )  # fmt: skip
         return
     if slit:
@@ -393,6 +393,7 @@ def _spectral_slit(
     output_dir: Path,
     rays_per_pixel: int,
     system_names: tuple[str, ...],
+    focus_wavelength: float,
     spec: Any,
     json_output: bool,
 ) -> None:
@@ -420,6 +421,7 @@ def _spectral_slit(
             rays_per_pixel=rays_per_pixel,
             methods=methods,
             systems=system_names,
+            focus_wavelength_nm=focus_wavelength,
             filter_spec=spec,
         )
     if json_output:

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from specsource.errors import OptionError
+from specsource.errors import OptionError, SpecsourceError
 
 __all__ = [
     "LINE_FRACTION",
@@ -199,7 +199,7 @@ def write_spectral_slit(path: str | os.PathLike[str], scene: str) -> Path:
     radiance = scene_spectrum(scene, wl)
     rgb = preview_rgb(wl, radiance)
     if (rgb < 0).any():  # the scene constants keep it inside sRGB: the preview is exact
-        raise AssertionError(f"the {scene} slit's colour lies outside sRGB: {rgb}")
+        raise SpecsourceError(f"the {scene} slit's colour lies outside sRGB: {rgb}")
     width, height = SLIT_IMAGE_PX
     cube = np.zeros((wl.size, height, width), np.float32)
     cube[:, height // 2, :] = radiance[:, None]
@@ -332,6 +332,7 @@ def spectral_slit_study(
     rays_per_pixel: int = 2000,
     methods: Sequence[str] = ("jakob2019",),
     systems: Sequence[str] = ("prism",),
+    focus_wavelength_nm: float = 550.0,
     filter_spec: Any = None,
     scenes: Sequence[str] = SPECTRAL_SCENES,
     seed: int = 1,
@@ -346,7 +347,7 @@ def spectral_slit_study(
         Where the scenes, sources and pictures go.
     rays_per_pixel, methods, scenes, seed, control
         As :func:`spectral_slit_sources`.
-    systems, filter_spec, exposure_ev
+    systems, focus_wavelength_nm, filter_spec, exposure_ev
         As :func:`~specsource.preview.studies.dispersion_study`.
 
     Returns
@@ -390,6 +391,7 @@ def spectral_slit_study(
             output_dir,
             labels=list(sources),
             systems=systems,
+            focus_wavelength_nm=focus_wavelength_nm,
             filter_spec=spec,
             exposure_ev=exposure_ev,
         )
