@@ -50,3 +50,23 @@ def test_upsampled_spectra_use_the_coarse_grid_measured_ones_their_samples() -> 
     np.testing.assert_allclose(np.diff(coarse), CDF_STEP_NM)
     fine = plan(Measured()).cdf_grid_nm
     assert 589.3 in fine and 601.0 in fine and fine.size == 401 + 1  # 589.3 is new
+
+
+@pytest.mark.parametrize(("method", "bound"), [("jakob2019", 0.01), ("mallett2019", 0.025)])
+def test_the_coarse_density_adds_under_a_percent_of_weight_variance(method: str, bound: float):
+    # The weight L/q of a ray drawn from q has relative variance ∫L²/q dλ / (∫L dλ)² − 1
+    # (0 for q ∝ L): computed at 0.25 nm for every colour of the 17³ grid.
+    from specsource.spectra import upsample
+
+    g = np.linspace(0.0, 1.0, 17)
+    rgb = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)[1:]
+    grid = np.arange(380.0, 780.0 + 1e-9, CDF_STEP_NM)
+    cdf = np.empty((len(rgb), grid.size))
+    _cdf_rows(upsample(rgb, method, wavelengths_nm=grid).astype(np.float64), grid, CDF_FLOOR, cdf)
+    fine = np.arange(380.125, 780.0, 0.25)  # cell midpoints
+    L = upsample(rgb, method, wavelengths_nm=fine).astype(np.float64)
+    cell = ((fine - 380.0) // CDF_STEP_NM).astype(int)
+    q = (np.diff(cdf, axis=1) / CDF_STEP_NM)[:, cell]
+    excess = (L * L / q).sum(1) * 0.25 / (L.sum(1) * 0.25) ** 2 - 1.0
+    assert excess.max() < bound, excess.max()
+    assert excess.mean() < bound / 4
