@@ -11,13 +11,14 @@
 
   where ``kind`` is ``rgb3``, ``continuous`` or ``bands`` and ``pixels`` the lit pixels of
   the region converted (``min(pixels, rays)``: at most that many get a ray).  Band mode's
-  per-pixel term is the colour correction of each pixel's band weights.
+  per-pixel term is the colour correction of each pixel's band weights; rgb3's, the cache
+  misses of its per-ray look-ups on a large image.
 
 The constants below were measured by ``benchmarks/bench_4k.py`` and
 ``benchmarks/bench_convert.py`` on the reference machine of ``docs/performance.md`` (a
 shared 2-core virtual machine: rather slow).  Each machine then refines its per-ray costs
 from its own conversions: after every conversion of at least :data:`LEARN_MIN_RAYS` rays,
-:func:`learn` stores the measured generate and write costs per ray in ``costs-v1.json``
+:func:`learn` stores the measured generate and write costs per ray in ``costs-v2.json``
 under the cache directory of the spectra tables (``$SPECSOURCE_CACHE_DIR``, see
 :func:`specsource.spectra._cache.cache_dir`), and later estimates use them.  Nothing is ever
 run to calibrate: a small conversion costs nothing more, and a failure to read or write the
@@ -46,28 +47,28 @@ __all__ = [
 ]
 
 #: Seconds per ray to generate, by kind of job.
-GENERATE_S: dict[str, float] = {"rgb3": 0.25e-6, "continuous": 1.0e-6, "bands": 1.0e-6}
+GENERATE_S: dict[str, float] = {"rgb3": 0.06e-6, "continuous": 0.2e-6, "bands": 0.15e-6}
 
 #: Seconds per pixel that gets rays, by kind of job.
-PIXEL_S: dict[str, float] = {"rgb3": 0.0, "continuous": 0.0, "bands": 10e-6}
+PIXEL_S: dict[str, float] = {"rgb3": 0.6e-6, "continuous": 0.0, "bands": 4e-6}
 
-#: Seconds per ray to shuffle into file order and write, by format.
+#: Seconds per ray to check, pack and write, by format.
 WRITE_S: dict[str, float] = {
-    "zemax": 0.55e-6,
-    "tm25": 0.55e-6,
-    "lighttools": 0.55e-6,
-    "npy": 0.45e-6,
-    "tracepro": 1.4e-6,
+    "zemax": 0.1e-6,
+    "tm25": 0.1e-6,
+    "lighttools": 0.1e-6,
+    "npy": 0.12e-6,
+    "tracepro": 0.35e-6,
 }
 
 #: Seconds any write takes, by kind of job (sidecar, writer start-up, the generator's
 #: threads and, in band mode, its tables).
-FIXED_S: dict[str, float] = {"rgb3": 0.1, "continuous": 0.15, "bands": 0.6}
+FIXED_S: dict[str, float] = {"rgb3": 0.05, "continuous": 0.1, "bands": 0.15}
 
 #: Conversions with fewer rays teach :func:`learn` nothing (fixed costs would dominate).
 LEARN_MIN_RAYS = 1_000_000
 
-_FILE = "costs-v1.json"
+_FILE = "costs-v2.json"
 
 
 class Costs:

@@ -28,7 +28,7 @@ def constant_costs(tmp_path, monkeypatch):
     """Estimates from the module's constants, not from what this machine learned before."""
     import specsource.costs
 
-    monkeypatch.setattr(specsource.costs, "_path", lambda: tmp_path / "costs-v1.json")
+    monkeypatch.setattr(specsource.costs, "_path", lambda: tmp_path / "costs-v2.json")
 
 
 @pytest.mark.parametrize(
