@@ -432,6 +432,8 @@ def _sigmoid_inputs(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray] | N
     return model.coefficients, model.scale, np.ascontiguousarray(factor)
 
 
+#: Pixel CDFs a sigmoid generator keeps (per range, direct-mapped by pixel index).
+CDF_SLOTS = 256
 #: The 1 nm table of a sigmoid model's factor covers these wavelengths (the models' domain).
 FACTOR_START_NM, FACTOR_STOP_NM = 360.0, 830.0
 
@@ -463,14 +465,15 @@ def _continuous_sigmoid(
     ``grid``) built per ray, and the flux ``L_p(λ)/q(λ) · A_p · G/n_p`` in full."""
     m = grid.size
     span = grid[m - 1] - grid[0]
-    cdf = np.empty(m)
+    # A direct-mapped cache of pixel CDFs: the rays of a few pixels interleave in this order.
+    cache = np.empty((CDF_SLOTS, m))
+    tag = np.full(CDF_SLOTS, -1, np.int64)
     val = np.empty(m)
     # The nodes' t and factor, as _sigmoid_value computes them.
     tn = (grid - 360.0) / (780.0 - 360.0)
     fn = np.empty(m)
     for c in range(m):
         fn[c] = _factor_at(factor, grid[c])
-    last = -1
     order = locality_order(gen, np.uint64(starts[-1]))
     for i in range(gen.size):
         j = order[i]
@@ -486,8 +489,10 @@ def _continuous_sigmoid(
         u2 = _dim(3, g, k, n, p, jitter, strata, stratified)
         uw = _dim(4, g, k, n, p, jitter, strata, stratified)
         y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
-        if p != last:  # the pixel's CDF (rays of one pixel are adjacent in this order)
-            last = p
+        slot = p % CDF_SLOTS
+        cdf = cache[slot]
+        if tag[slot] != p:  # the pixel's CDF
+            tag[slot] = p
             c0, c1, c2, sc = np.float64(coef[p, 0]), coef[p, 1], coef[p, 2], scale[p]
             for c in range(m):
                 t = tn[c]
