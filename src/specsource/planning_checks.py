@@ -269,7 +269,8 @@ def check_rgb3_plan(
         ``--weights`` and ``--luminance-*`` options), or a flux per ray that float32 cannot
         hold (``"out-of-reach"``).
     """
-    from specsource.sampling.geometric import projected_solid_angle
+    from specsource.sampling.geometric import pixel_projected_solid_angle
+    from specsource.sampling.rgb3 import ray_coefficient_max
 
     counts = np.asarray(plan.counts)
     if int(counts.sum()) == 0:
@@ -285,17 +286,11 @@ def check_rgb3_plan(
             f"no ray; {_ALLOW}",
         )
     ny, nx = counts.shape[:2]
-    per_ray = np.divide(
-        np.asarray(plan.radiance), np.pi * counts, out=np.zeros(counts.shape), where=counts > 0
-    ).max(axis=2)
+    per_ray = ray_coefficient_max(plan)  # w_c·L(C)/(π N), the pixel's largest
     pixels = np.flatnonzero(per_ray.reshape(-1) > 0)
     if pixels.size > _RGB3_SAMPLE:
         pixels = pixels[:: -(-pixels.size // _RGB3_SAMPLE)]
-    rows, cols = np.divmod(pixels, nx)
-    half = np.full(pixels.size, 0.5)
-    psa = projected_solid_angle(
-        scene.pixel_points_mm(nx, ny, rows, cols, half, half), scene, target
-    )
+    psa = pixel_projected_solid_angle(scene, target, nx, ny, pixels)
     largest = float(np.max(per_ray.reshape(-1)[pixels] * psa))
     if largest < FLOAT32_TINY:
         raise _out_of_reach(

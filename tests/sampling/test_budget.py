@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import budget_reference as reference
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from specsource.errors import OptionError
+from specsource.sampling import budget
 from specsource.sampling.budget import allocate_rays, largest_remainder
 
 
@@ -92,3 +94,68 @@ def test_linear_time_selection_equals_the_stable_sort(kind):
             continue
         total = int(rng.integers(0, 5 * n))
         assert np.array_equal(largest_remainder(w, total), _stable_sort_reference(w, total))
+
+
+# -- the compiled passes against the NumPy budget they replaced ------------------------------
+def _weights(rng, kind, n):
+    if kind == "random":
+        return rng.random(n)
+    if kind == "ties":  # many equal remainders and zeros
+        return rng.integers(0, 4, n).astype(float)
+    if kind == "rounded":
+        return np.round(rng.random(n), 2)
+    if kind == "equal":
+        return np.ones(n)
+    if kind == "sparse":
+        return rng.random(n) * (rng.random(n) < 0.05)
+    return rng.random(n) ** 8 * 10.0 ** rng.integers(-30, 30, n)  # "wide": 60 decades
+
+
+KINDS = ["random", "ties", "rounded", "equal", "sparse", "wide"]
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_compiled_largest_remainder_equals_the_numpy_reference(kind):
+    rng = np.random.default_rng(KINDS.index(kind))
+    for _ in range(60):
+        n = int(rng.integers(1, 4000))
+        w = _weights(rng, kind, n)
+        total = int(rng.integers(0, 6 * n))
+        np.testing.assert_array_equal(
+            largest_remainder(w, total), reference.largest_remainder(w, total)
+        )
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_compiled_budget_equals_the_numpy_reference_over_many_blocks(kind):
+    """Arrays of several blocks (the selection's histogram and ties cross blocks)."""
+    rng = np.random.default_rng(10 + KINDS.index(kind))
+    n = 3 * budget._BLOCK + 12345  # 798,777 = 3 × 266,259
+    p = _weights(rng, kind, n).reshape(3, -1)
+    for kwargs in ({"rays_per_pixel": 3.7}, {"rays": 10 * n + 7, "min_rays_per_pixel": 2}):
+        np.testing.assert_array_equal(
+            allocate_rays(p, **kwargs), reference.allocate_rays(p, **kwargs)
+        )
+
+
+def test_unlit_pixels_weigh_nothing_and_infinite_power_is_refused():
+    p = np.array([[1.0, np.nan, -2.0, 0.0, -0.0, 3.0]])
+    for kwargs in ({"rays": 11}, {"rays_per_pixel": 2.5, "min_rays_per_pixel": 1}):
+        got = allocate_rays(p, **kwargs)
+        np.testing.assert_array_equal(got, reference.allocate_rays(p, **kwargs))
+        assert got[0, 1:5].tolist() == [0, 0, 0, 0]
+    with pytest.raises(ValueError, match="finite"):
+        allocate_rays(np.array([1.0, np.inf]), rays=4)
+    for bad in ([1.0, np.nan], [1.0, -1.0], [np.inf]):
+        with pytest.raises(ValueError, match="finite"):
+            largest_remainder(np.array(bad), 4)
+
+
+def test_as_many_rays_left_as_weights_gives_one_to_each():
+    # (1/49)·49 rounds below 1: every floor is 0 and all 49 rays are left over
+    w = np.ones(49)
+    assert np.floor(w / w.sum() * 49).sum() == 0
+    for total in (48, 49, 50):
+        got = largest_remainder(w, total)
+        np.testing.assert_array_equal(got, reference.largest_remainder(w, total))
+        assert got.sum() == total

@@ -1,4 +1,6 @@
-"""The projected solid angle in closed form against quadrature, Monte Carlo and DESIGN.md §3."""
+"""The projected solid angle in closed form against quadrature, Monte Carlo and DESIGN.md §3,
+and the compiled kernels against the NumPy implementation they replaced
+(``geometric_reference.py``)."""
 
 from __future__ import annotations
 
@@ -6,9 +8,15 @@ import math
 
 import numpy as np
 import pytest
+from geometric_reference import pixel_centre_psa_numpy, projected_solid_angle_numpy
 
 from specsource.geometry import Scene, Target
-from specsource.sampling.geometric import projected_solid_angle, ray_geometry
+from specsource.sampling.geometric import (
+    pixel_power,
+    pixel_projected_solid_angle,
+    projected_solid_angle,
+    ray_geometry,
+)
 
 
 def quadrature(points_mm, scene, target, order):
@@ -154,3 +162,78 @@ def test_shape_and_dtype():
     target = Target(center_mm=(0, 0, 8), radius_mm=50)
     assert projected_solid_angle(np.zeros((0, 3)), SCENE, target).shape == (0,)
     assert projected_solid_angle(scene_points(5), SCENE, target).dtype == np.float64
+
+
+# -- the compiled closed forms against the NumPy implementation they replaced ---------------
+AXIS_ALIGNED = [
+    Target(center_mm=(0, 0, 8), radius_mm=50),  # the default target
+    Target(center_mm=(12, -7, 300), radius_mm=20),
+    Target(shape="rectangle", center_mm=(0, 0, 8), width_mm=40, height_mm=30),
+]
+
+
+@pytest.mark.parametrize("target", TILTED + AXIS_ALIGNED)
+@pytest.mark.parametrize("order", ["C", "F"])
+def test_compiled_closed_forms_equal_the_numpy_reference(target, order):
+    """Within a few units in the last place (dot products are summed in another order
+    than NumPy's BLAS and ``arctan2`` is libm's): far below the 1e-6 of quadrature."""
+    pts = np.asarray(scene_points(2000, seed=9), order=order)
+    got = projected_solid_angle(pts, SCENE, target)
+    ref = projected_solid_angle_numpy(pts, SCENE, target)
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("target", TILTED + AXIS_ALIGNED)
+@pytest.mark.parametrize(("a", "b"), [(0.5, 0.5), (0.2113, 0.7887), (0.0, 0.999)])
+def test_pixel_points_and_closed_form_in_one_pass(target, a, b):
+    """From flat pixel indices, as the planning did: pixel points, then the closed form."""
+    nx, ny = 37, 23
+    pixels = np.random.default_rng(4).permutation(nx * ny)[:700].astype(np.int32)
+    got = pixel_projected_solid_angle(SCENE, target, nx, ny, pixels, a, b)
+    ref = pixel_centre_psa_numpy(SCENE, target, nx, ny, pixels, a, b)
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=0)
+    np.testing.assert_array_equal(
+        got, pixel_projected_solid_angle(SCENE, target, nx, ny, pixels.astype(np.int64), a, b)
+    )
+
+
+def test_the_default_disk_is_bit_identical_to_the_numpy_reference():
+    """Axis-aligned frames: the same operations in the same order, to the last bit (the ray
+    counts of the default geometry do not move)."""
+    scene = Scene()  # 3000 × 2000 mm, 10 m from the default target
+    nx, ny = 640, 360
+    pixels = np.arange(nx * ny, dtype=np.int32)
+    for target in AXIS_ALIGNED[:2]:
+        got = pixel_projected_solid_angle(scene, target, nx, ny, pixels)
+        np.testing.assert_array_equal(got, pixel_centre_psa_numpy(scene, target, nx, ny, pixels))
+        rows, cols = np.divmod(pixels, nx)
+        half = np.full(pixels.size, 0.5)
+        pts = scene.pixel_points_mm(nx, ny, rows, cols, half, half)
+        np.testing.assert_array_equal(projected_solid_angle(pts, scene, target), got)
+
+
+def test_pixel_power_scatters_radiance_times_area_times_f():
+    nx, ny = 9, 7
+    target = TILTED[0]
+    pixels = np.array([60, 3, 17, 0], np.int32)
+    radiance = np.array([2.0, 0.5, 7.0, 1e-3])
+    out = np.full(nx * ny, -1.0)
+    pixel_power(SCENE, target, nx, ny, pixels, radiance, 0.25, out)
+    f = pixel_projected_solid_angle(SCENE, target, nx, ny, pixels)
+    np.testing.assert_array_equal(out[pixels], (radiance * 0.25) * f)
+    assert np.all(np.delete(out, pixels) == -1.0)  # the others keep their value
+    with pytest.raises(ValueError, match="outside"):
+        pixel_power(SCENE, target, nx, ny, np.array([nx * ny]), [1.0], 1.0, out)
+    with pytest.raises(ValueError, match="radiances"):
+        pixel_power(SCENE, target, nx, ny, pixels, [1.0], 1.0, out)
+    with pytest.raises(ValueError, match="C-contiguous"):
+        pixel_power(SCENE, target, nx, ny, pixels, radiance, 1.0, np.zeros(nx * ny + 1))
+
+
+def test_results_do_not_depend_on_the_threads(monkeypatch):
+    nx, ny = 800, 700  # several blocks
+    pixels = np.arange(nx * ny, dtype=np.int32)
+    target = TILTED[1]
+    many = pixel_projected_solid_angle(SCENE, target, nx, ny, pixels)
+    monkeypatch.setenv("SPECSOURCE_THREADS", "1")
+    np.testing.assert_array_equal(pixel_projected_solid_angle(SCENE, target, nx, ny, pixels), many)

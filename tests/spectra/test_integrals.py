@@ -159,3 +159,37 @@ def test_plan_uses_model_integrals():
     assert (
         _rel(_integrated_radiance(m, lit, RANGE), _integrated_radiance_dense(m, lit, RANGE)) <= TOL
     )
+
+
+@pytest.mark.parametrize(
+    ("mode", "opt"), [("emission", {}), ("reflectance", {}), ("reflectance", {"dark": "table"})]
+)
+def test_compiled_lookup_equals_the_former_kernel(mode, opt, monkeypatch):
+    """Coefficients, scales and per-pixel integrals (node expansion and exact quadrature
+    alike) are those of the former kernel, bit for bit, with or without an index."""
+    from lookup_reference import jakob_lookup_reference
+
+    import specsource.spectra._sigmoid_model as sm
+
+    g = np.random.default_rng(12)
+    sat = g.random((500, 3)) ** 6 * g.choice([1e-3, 0.4, 1.0, 50.0], size=(500, 1))  # steep
+    rgb = np.concatenate([_hdr(3000), sat, [[0.5, 0.5, 0.5], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]])
+    if mode == "reflectance":
+        rgb = np.minimum(rgb, 1.0)
+    idx = np.arange(len(rgb))[::-3].astype(np.int32)
+
+    def run():
+        m = _model(rgb, "jakob2019", mode, **opt)
+        out = [m.coefficients, m.scale, m.integrated_radiance(RANGE)]
+        out.append(m.integrated_radiance(RANGE, index=idx))
+        if mode == "emission":  # (the 3-D table's per-node XYZ take seconds to tabulate)
+            out += [m.integrated_radiance((400.0, 700.0), index=idx), m.xyz(), m.xyz(index=idx)]
+        return out
+
+    got = run()
+    with monkeypatch.context() as mp:  # some pixels take the exact quadrature
+        mp.setattr(sm, "SPREAD_MAX", np.inf)
+        assert not np.array_equal(run()[2], got[2])
+    monkeypatch.setattr(sm, "jakob_lookup", jakob_lookup_reference)
+    for a, b in zip(got, run(), strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -2,7 +2,8 @@
 
 NumPy releases the GIL inside large array operations, so ray generation scales
 over a few threads; results come back in submission order, and at most
-``window`` results are pending at once (memory stays bounded).
+``window`` results are pending at once (memory stays bounded).  :func:`map_ranges`
+runs a GIL-free (``nogil``) compiled loop over fixed blocks of an index range.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import TypeVar
 
-__all__ = ["default_workers", "ordered_map"]
+__all__ = ["default_workers", "map_ranges", "ordered_map"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -68,3 +69,40 @@ def ordered_map(
         finally:
             for f in pending:
                 f.cancel()
+
+
+def map_ranges(
+    fn: Callable[[int, int], R], n: int, block: int, *, workers: int | None = None
+) -> list[R]:
+    """``[fn(a, min(a + block, n)) for a in range(0, n, block)]``, the blocks on threads.
+
+    The blocks are the same whatever the number of threads, so a result that is a
+    function of its block alone does not depend on it.  A single block (or one worker)
+    runs inline.
+
+    Parameters
+    ----------
+    fn
+        Work on ``[start, stop)``; it should release the GIL (a ``nogil`` numba kernel,
+        large NumPy operations) for the threads to run at once.
+    n
+        Length of the range.
+    block
+        Indices per block (≥ 1).
+    workers
+        Threads (default :func:`default_workers`).
+
+    Returns
+    -------
+    list
+        One result per block, in order.
+    """
+    starts = range(0, n, max(1, int(block)))
+    workers = default_workers() if workers is None else max(1, workers)
+    if len(starts) <= 1 or workers == 1:
+        return [fn(a, min(a + block, n)) for a in starts]
+    with ThreadPoolExecutor(
+        max_workers=min(workers, len(starts)), thread_name_prefix="specsource"
+    ) as pool:
+        futures = [pool.submit(fn, a, min(a + block, n)) for a in starts]
+        return [f.result() for f in futures]

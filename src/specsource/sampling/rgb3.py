@@ -26,6 +26,7 @@ import numba as nb
 import numpy as np
 
 from specsource.geometry import Scene, Target
+from specsource.parallel.threads import map_ranges
 from specsource.rays import RayBatch
 from specsource.sampling.cells import CellIndex, find_cell
 from specsource.sampling.kernels import geometry_vector, ray_at, record_views
@@ -45,8 +46,12 @@ __all__ = [
     "iter_rgb3_rays",
     "luminance",
     "plan_rgb3",
+    "ray_coefficient_max",
     "rays_per_channel",
 ]
+
+#: Image rows per thread task of the planning kernels.
+_ROWS = 64
 
 
 def rays_per_channel(code: np.ndarray, rays_per_pixel: int) -> np.ndarray:
@@ -114,10 +119,43 @@ def plan_rgb3(code: np.ndarray, alpha: np.ndarray | None, options: Rgb3Options) 
         Alpha multiplies nothing else (as in the original tool).
     options
         The mode's options.
+
+    Notes
+    -----
+    ``N(C)`` and ``w_c·L(C)`` take 256 values per channel: they are tabulated (by the
+    same NumPy expressions) and one compiled pass per block of rows looks every sample
+    up, so that the result is :func:`_plan_rgb3_numpy`'s (other dtypes than uint8 take
+    that path) without its ``(H, W, 3)`` temporaries.
     """
     code = np.asarray(code)
     if code.ndim != 3 or code.shape[2] != 3:
         raise ValueError(f"code values: expected (H, W, 3), got shape {code.shape}")
+    if code.dtype != np.uint8:
+        return _plan_rgb3_numpy(code, alpha, options)
+    levels = np.arange(256, dtype=np.uint8)
+    radiance_lut = np.ascontiguousarray(
+        (luminance(levels, options)[:, None] * np.asarray(options.weights, np.float64)).T
+    )  # (3, 256): w_c · L(C)
+    counts_lut = rays_per_channel(levels, options.rays_per_pixel)
+    ny, nx = code.shape[:2]
+    counts = np.empty((ny, nx, 3), np.int64)
+    radiance = np.empty((ny, nx, 3))
+    has_alpha = alpha is not None
+    a = np.asarray(alpha) if has_alpha else np.ones((1, 1), np.float32)
+    if has_alpha and a.shape != (ny, nx):
+        raise ValueError(f"alpha: expected shape {(ny, nx)}, got {a.shape}")
+    map_ranges(
+        lambda r0, r1: _plan_rows(
+            code, a, has_alpha, radiance_lut, counts_lut, counts, radiance, r0, r1
+        ),
+        ny,
+        _ROWS,
+    )
+    return Rgb3Plan(counts=counts, radiance=radiance)
+
+
+def _plan_rgb3_numpy(code: np.ndarray, alpha: np.ndarray | None, options: Rgb3Options) -> Rgb3Plan:
+    """:func:`plan_rgb3` on any integer code values, in NumPy."""
     radiance = luminance(code, options) * np.asarray(options.weights, np.float64)
     counts = rays_per_channel(code, options.rays_per_pixel)
     emits = radiance > 0
@@ -125,6 +163,53 @@ def plan_rgb3(code: np.ndarray, alpha: np.ndarray | None, options: Rgb3Options) 
         emits &= (np.asarray(alpha) > 0)[..., None]
     counts = np.where(emits, counts, 0)
     return Rgb3Plan(counts=counts, radiance=np.where(counts > 0, radiance, 0.0))
+
+
+@nb.njit(cache=True, nogil=True)
+def _plan_rows(
+    code, alpha, has_alpha, radiance_lut, counts_lut, counts, radiance, r0, r1
+):  # pragma: no cover
+    """Rows ``r0:r1``: a channel emits where ``w_c·L(C) > 0`` and alpha > 0; it gets
+    ``N(C)`` rays and keeps its radiance, else none and 0."""
+    for i in range(r0, r1):
+        for j in range(code.shape[1]):
+            lit = alpha[i, j] > 0 if has_alpha else True
+            for c in range(3):
+                v = code[i, j, c]
+                r = radiance_lut[c, v]
+                n = counts_lut[v] if lit and r > 0 else 0
+                counts[i, j, c] = n
+                radiance[i, j, c] = r if n > 0 else 0.0
+
+
+def ray_coefficient_max(plan: Rgb3Plan) -> np.ndarray:
+    """Per pixel the largest ``w_c·L(C) / (π N)`` of its channels (0 without rays).
+
+    A ray's flux is this per-channel factor times its geometric weight ``G``
+    (:class:`Rgb3Generator`); ``(H, W)`` float64.
+    """
+    counts = np.asarray(plan.counts)
+    rad = np.asarray(plan.radiance, np.float64)
+    ny, nx = counts.shape[:2]
+    out = np.empty((ny, nx))
+    map_ranges(lambda r0, r1: _coefficient_rows(rad, counts, out, r0, r1), ny, _ROWS)
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _coefficient_rows(rad, counts, out, r0, r1):  # pragma: no cover - compiled
+    """``max_c`` of ``rad / (π · N)`` where ``N > 0``, else 0 (NaN propagating, as ``max``)."""
+    for i in range(r0, r1):
+        for j in range(rad.shape[1]):
+            m = 0.0
+            for c in range(3):
+                n = counts[i, j, c]
+                v = rad[i, j, c] / (np.pi * n) if n > 0 else 0.0
+                if c == 0 or v > m or v != v:
+                    m = v
+                if m != m:
+                    break
+            out[i, j] = m
 
 
 class Rgb3Generator:

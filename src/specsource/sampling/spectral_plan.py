@@ -8,22 +8,24 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import numba as nb
 import numpy as np
 
 from specsource.geometry import Scene, Target
+from specsource.parallel.threads import map_ranges
 from specsource.sampling.auto_bands import AutoBands, choose_bands
 from specsource.sampling.bands import uniform_bands
 from specsource.sampling.budget import allocate_rays
-from specsource.sampling.geometric import projected_solid_angle
+from specsource.sampling.geometric import pixel_power
 from specsource.sampling.options import BudgetOptions, SamplingOptions, WavelengthOptions
 from specsource.sampling.spectral import SpectralPlan
 from specsource.spectra.image_model import ImageModel
 
-__all__ = ["PlanInfo", "plan_spectral"]
+__all__ = ["PlanInfo", "lit_pixels", "plan_spectral"]
 
 _MM2_TO_M2 = 1e-6
-#: Pixels whose projected solid angle is computed at once (a few MB of temporaries).
-_PSA_BLOCK = 1 << 18
+#: Pixels per thread task of :func:`lit_pixels`.
+_BLOCK = 1 << 18
 
 
 @dataclass(frozen=True)
@@ -111,21 +113,15 @@ def plan_spectral(
     measured = pixels.measured is not None
     notes: list[str] = []
     if measured:  # the file's spectra: lit where they carry power; the range within the file's
-        lit = np.flatnonzero(mask.reshape(-1))
+        lit = lit_pixels(mask)
         wavelengths = _measured_range(wavelengths, model.range_nm, notes)
     else:
-        lit = np.flatnonzero(mask.reshape(-1) & (flat.max(axis=1) > 0))
-    if lit.size < 2**31:
-        lit = lit.astype(np.int32)  # half the memory of the index of a 4K frame
+        lit = lit_pixels(mask, flat)
     area_m2 = scene.pixel_area_mm2(nx, ny) * _MM2_TO_M2
-    power = np.zeros(ny * nx)
-    power[lit] = _integrated_radiance(model, lit, wavelengths.range_nm) * area_m2
-    for a in range(0, lit.size, _PSA_BLOCK):  # pixel centres in blocks: bounded temporaries
-        part = lit[a : a + _PSA_BLOCK]
-        rows, cols = np.divmod(part, nx)
-        half = np.full(part.size, 0.5)
-        centres = scene.pixel_points_mm(nx, ny, rows, cols, half, half)
-        power[part] *= projected_solid_angle(centres, scene, target)
+    power = np.zeros(ny * nx)  # P_p = (∫ L_p dλ · A_p) · F_p, one compiled pass
+    radiance = _integrated_radiance(model, lit, wavelengths.range_nm)
+    pixel_power(scene, target, nx, ny, lit, radiance, area_m2, power)
+    del radiance
     counts = allocate_rays(
         power.reshape(ny, nx),
         rays=budget.rays,
@@ -182,6 +178,71 @@ def plan_spectral(
         notes=tuple(notes),
     )
     return plan, info
+
+
+def lit_pixels(mask: np.ndarray, rgb: np.ndarray | None = None) -> np.ndarray:
+    """Flat indices of the pixels that emit: in ``mask`` and, given ``rgb``, with a
+    component above 0 (a pixel holding NaN does not emit).
+
+    ``np.flatnonzero(mask.reshape(-1) & (rgb.max(axis=1) > 0))`` in two compiled passes
+    (count, then fill) without the ``(N,)`` temporaries; int32 (half the memory of the
+    index of a 4K frame) where the image has fewer than 2³¹ pixels.
+
+    Parameters
+    ----------
+    mask : (H, W) or (N,) ndarray of bool
+    rgb : (N, 3) ndarray of float, optional
+
+    Returns
+    -------
+    (L,) ndarray of int32 or int64, ascending
+    """
+    m = np.ascontiguousarray(mask, np.bool_).reshape(-1)
+    use_rgb = rgb is not None
+    c = np.zeros((1, 3), np.float32) if rgb is None else np.asarray(rgb)
+    if use_rgb and c.shape != (m.size, 3):
+        raise ValueError(f"lit_pixels: rgb of shape {c.shape} for {m.size} pixels")
+    counts = map_ranges(lambda a, b: _lit_count(m, c, use_rgb, a, b), m.size, _BLOCK)
+    starts = np.zeros(len(counts) + 1, np.int64)
+    np.cumsum(counts, out=starts[1:])
+    out = np.empty(int(starts[-1]), np.int32 if m.size < 2**31 else np.int64)
+    map_ranges(
+        lambda a, b: _lit_fill(m, c, use_rgb, out, int(starts[a // _BLOCK]), a, b), m.size, _BLOCK
+    )
+    return out
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _emits(mask, rgb, use_rgb, i):  # pragma: no cover - compiled
+    """``mask[i]`` and, with ``rgb``, ``max(rgb[i]) > 0`` (NaN propagating, as ``np.max``)."""
+    if not mask[i]:
+        return False
+    if not use_rgb:
+        return True
+    r0 = rgb[i, 0]
+    r1 = rgb[i, 1]
+    r2 = rgb[i, 2]
+    if r0 != r0 or r1 != r1 or r2 != r2:
+        return False
+    return r0 > 0 or r1 > 0 or r2 > 0
+
+
+@nb.njit(cache=True, nogil=True)
+def _lit_count(mask, rgb, use_rgb, start, stop):  # pragma: no cover - compiled
+    """Pixels ``start:stop`` that emit."""
+    c = 0
+    for i in range(start, stop):
+        c += _emits(mask, rgb, use_rgb, i)
+    return c
+
+
+@nb.njit(cache=True, nogil=True)
+def _lit_fill(mask, rgb, use_rgb, out, k, start, stop):  # pragma: no cover - compiled
+    """The pixels ``start:stop`` that emit, ascending, into ``out[k:]``."""
+    for i in range(start, stop):
+        if _emits(mask, rgb, use_rgb, i):
+            out[k] = i
+            k += 1
 
 
 def _measured_range(

@@ -465,14 +465,17 @@ class SpectralCoefficients(ABC):
     # Per-pixel integrals
     # ------------------------------------------------------------------
     def _pixels(self, index: npt.ArrayLike | slice | None) -> tuple[np.ndarray, tuple[int, ...]]:
-        """Flat non-negative int64 pixel indices and the output shape."""
+        """Flat non-negative pixel indices (int32 as given, else int64) and the output shape."""
         n = len(self)
         if index is None:
             return np.arange(n, dtype=np.int64), self.pixel_shape
         idx = _flat_index(index, n)
         shape = idx.shape
-        flat = np.asarray(idx, np.int64).reshape(-1)
+        flat = idx.reshape(-1)
+        if flat.dtype != np.int32:  # an int32 index (a 4K frame's lit pixels) is kept as is
+            flat = flat.astype(np.int64, copy=False)
         if flat.size and flat.min() < 0:
+            flat = flat.astype(np.int64)
             flat = np.where(flat < 0, flat + n, flat)
         return flat, shape
 

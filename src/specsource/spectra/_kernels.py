@@ -31,7 +31,10 @@ import numpy as np
 
 __all__ = ["jakob_lookup", "rgb_summary", "sigmoid_fill", "sigmoid_node_sums", "sigmoid_sums"]
 
-_jit = numba.njit(cache=True, nogil=True, parallel=True)
+# error_model="numpy": no check before each division (none of these can divide by zero on
+# valid input: the divisors are a pixel's positive maximum or √(x² + 1) ≥ 1), so the loops
+# of independent elements vectorise; the results are the same.
+_jit = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 
 #: Pixels per thread task (large enough to amortise the scheduling).
 _BLOCK = 4096
@@ -238,6 +241,7 @@ def jakob_lookup(
         wts = np.empty(8)
         acc = np.empty(K)
         cs = np.empty(3)
+        sv = np.empty(t_exact.shape[0])
         for p in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
             row = p if all_rows else index[p]
             r0 = float(rgb[row, 0])
@@ -248,6 +252,78 @@ def jakob_lookup(
                 scale_out[p] = s
                 for q in range(K):
                     values_out[p, q] = grey_values[q] * s if integrals else grey_values[q]
+                continue
+            vmax = max(r0, max(r1, r2))
+            if use_slice and (not use_cube or vmax <= emission_max):
+                # The emission slice (most pixels): _corners' four nodes and weights, unrolled.
+                s = 2.0 * vmax
+                i, _m, j, tj, k, tk = _chroma(r0 / s, r1 / s, r2 / s, S)
+                o0 = (i * S + j) * S + k
+                o1 = o0 + S
+                o2 = o0 + 1
+                o3 = o0 + S + 1
+                w0 = (1.0 - tj) * (1.0 - tk)
+                w1 = tj * (1.0 - tk)
+                w2 = (1.0 - tj) * tk
+                w3 = tj * tk
+                co = slice_coefficients
+                scale_out[p] = s
+                for q in range(3):
+                    cs[q] = (((0.0 + w0 * co[o0, q]) + w1 * co[o1, q]) + w2 * co[o2, q]) + w3 * co[
+                        o3, q
+                    ]
+                if not integrals:
+                    for q in range(K):
+                        values_out[p, q] = cs[q]
+                    continue
+                c0 = cs[0]
+                c1 = cs[1]
+                c2 = cs[2]
+                d00 = c0 - co[o0, 0]
+                d01 = c1 - co[o0, 1]
+                d02 = c2 - co[o0, 2]
+                d10 = c0 - co[o1, 0]
+                d11 = c1 - co[o1, 1]
+                d12 = c2 - co[o1, 2]
+                d20 = c0 - co[o2, 0]
+                d21 = c1 - co[o2, 1]
+                d22 = c2 - co[o2, 2]
+                d30 = c0 - co[o3, 0]
+                d31 = c1 - co[o3, 1]
+                d32 = c2 - co[o3, 2]
+                spread = 0.0  # in _corners' order (c, then q), as the loop below
+                spread = max(spread, abs(d00))
+                spread = max(spread, abs(d01))
+                spread = max(spread, abs(d02))
+                spread = max(spread, abs(d10))
+                spread = max(spread, abs(d11))
+                spread = max(spread, abs(d12))
+                spread = max(spread, abs(d20))
+                spread = max(spread, abs(d21))
+                spread = max(spread, abs(d22))
+                spread = max(spread, abs(d30))
+                spread = max(spread, abs(d31))
+                spread = max(spread, abs(d32))
+                if spread > spread_max:
+                    _exact(c0, c1, c2, s, t_exact, weights_exact, sv, values_out, p)
+                    continue
+                v = slice_values
+                for q in range(K):
+                    g = K + 3 * q
+                    a = 0.0
+                    a += w0 * (
+                        v[o0, q] + 0.5 * (v[o0, g] * d00 + v[o0, g + 1] * d01 + v[o0, g + 2] * d02)
+                    )
+                    a += w1 * (
+                        v[o1, q] + 0.5 * (v[o1, g] * d10 + v[o1, g + 1] * d11 + v[o1, g + 2] * d12)
+                    )
+                    a += w2 * (
+                        v[o2, q] + 0.5 * (v[o2, g] * d20 + v[o2, g + 1] * d21 + v[o2, g + 2] * d22)
+                    )
+                    a += w3 * (
+                        v[o3, q] + 0.5 * (v[o3, g] * d30 + v[o3, g + 1] * d31 + v[o3, g + 2] * d32)
+                    )
+                    values_out[p, q] = a * s
                 continue
             nc, s, cube = _corners(
                 r0, r1, r2, S, T, levels, use_slice, use_cube, emission_max, offs, wts
@@ -268,16 +344,7 @@ def jakob_lookup(
                 for q in range(3):
                     spread = max(spread, abs(cs[q] - coef[offs[c], q]))
             if spread > spread_max:
-                for q in range(K):
-                    acc[q] = 0.0
-                for m in range(t_exact.shape[0]):
-                    tm = t_exact[m]
-                    x = (cs[0] * tm + cs[1]) * tm + cs[2]
-                    v = x / np.sqrt(x * x + 1.0) * 0.5 + 0.5
-                    for q in range(K):
-                        acc[q] += v * weights_exact[q, m]
-                for q in range(K):
-                    values_out[p, q] = acc[q] * s
+                _exact(cs[0], cs[1], cs[2], s, t_exact, weights_exact, sv, values_out, p)
                 continue
             vals = cube_values if cube else slice_values
             for q in range(K):
@@ -295,6 +362,25 @@ def jakob_lookup(
                     )
             for q in range(K):
                 values_out[p, q] = acc[q] * s
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _exact(c0, c1, c2, s, t, weights, sv, values_out, p):  # pragma: no cover - compiled
+    """``values_out[p, q] = s · Σ_m S(t_m; c) · weights[q, m]``, the sum in order of ``m``.
+
+    The sigmoid values first (one vectorisable loop: no division by zero is possible, and
+    each value is computed alone), then each weighted sum in order.
+    """
+    M = t.shape[0]
+    for m in range(M):
+        tm = t[m]
+        x = (c0 * tm + c1) * tm + c2
+        sv[m] = x / np.sqrt(x * x + 1.0) * 0.5 + 0.5
+    for q in range(values_out.shape[1]):
+        a = 0.0
+        for m in range(M):
+            a += sv[m] * weights[q, m]
+        values_out[p, q] = a * s
 
 
 @_jit

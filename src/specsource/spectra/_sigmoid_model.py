@@ -199,9 +199,20 @@ class SigmoidCoefficients(SpectralCoefficients):
 
 def _index_or_all(idx: np.ndarray, n: int) -> np.ndarray:
     """``idx``, or ``[-1]`` (the kernels' "all rows") where it is ``0..n-1``."""
-    if idx.size == n and n and idx[0] == 0 and idx[-1] == n - 1 and np.all(np.diff(idx) == 1):
+    if idx.size == n and n and idx[0] == 0 and idx[-1] == n - 1 and _is_range(idx):
         return _ALL
     return idx
+
+
+def _is_range(idx: np.ndarray) -> bool:
+    """Whether ``idx`` is ``0, 1, …, n−1``, checked in chunks (no ``(n,)`` temporary)."""
+    step = 1 << 16
+    ramp = np.arange(min(step, idx.size), dtype=np.int64)
+    for a in range(0, idx.size, step):
+        part = idx[a : a + step]
+        if not np.array_equal(part, ramp[: part.size] + a):
+            return False
+    return True
 
 
 _ALL = np.array([-1], np.int64)
