@@ -464,7 +464,6 @@ def _continuous_sigmoid(
     """:func:`_continuous` with the pixel's CDF (:func:`_cdf_rows` of its sigmoid spectrum on
     ``grid``) built per ray, and the flux ``L_p(λ)/q(λ) · A_p · G/n_p`` in full."""
     m = grid.size
-    span = grid[m - 1] - grid[0]
     # A direct-mapped cache of pixel CDFs: the rays of a few pixels interleave in this order.
     cache = np.empty((CDF_SLOTS, m))
     tag = np.full(CDF_SLOTS, -1, np.int64)
@@ -498,20 +497,7 @@ def _continuous_sigmoid(
                 t = tn[c]
                 x = (c0 * t + c1) * t + c2
                 val[c] = sc * (0.5 + 0.5 * x / np.sqrt(1.0 + x * x)) * fn[c]
-            total = 0.0
-            cdf[0] = 0.0
-            for c in range(1, m):
-                total += 0.5 * (val[c - 1] + val[c]) * (grid[c] - grid[c - 1])
-                cdf[c] = total
-            if total > 0.0 and np.isfinite(total):
-                add = floor * total / span
-                norm = 1.0 / (total * (1.0 + floor))
-                for c in range(1, m):
-                    cdf[c] = (cdf[c] + add * (grid[c] - grid[0])) * norm
-            else:
-                for c in range(1, m):
-                    cdf[c] = (grid[c] - grid[0]) / span
-            cdf[m - 1] = 1.0
+            _cdf_of(val, grid, floor, cdf)
         lo = 0
         hi = m - 2
         while lo < hi:
@@ -692,30 +678,36 @@ def _continuous(
         i32[j, 9] = col
 
 
-@nb.njit(cache=True, nogil=True)
-def _cdf_rows(values, grid, floor, out):  # pragma: no cover
-    """Per row: the CDF at the grid nodes of the density ``q`` ∝ trapezoid cell masses of
+@nb.njit(cache=True, nogil=True, inline="always")
+def _cdf_of(values, grid, floor, out):  # pragma: no cover
+    """``out``: the CDF at the grid nodes of the density ``q`` ∝ trapezoid cell masses of
     ``max(values, 0)`` plus ``floor`` × their total spread uniformly (uniform if no power)."""
     m = grid.size
     span = grid[m - 1] - grid[0]
-    for r in range(values.shape[0]):
-        total = 0.0
-        prev = max(np.float64(values[r, 0]), 0.0)
-        out[r, 0] = 0.0
+    total = 0.0
+    prev = max(np.float64(values[0]), 0.0)
+    out[0] = 0.0
+    for i in range(1, m):
+        cur = max(np.float64(values[i]), 0.0)
+        total += 0.5 * (prev + cur) * (grid[i] - grid[i - 1])
+        out[i] = total
+        prev = cur
+    if total > 0.0 and np.isfinite(total):
+        add = floor * total / span
+        norm = 1.0 / (total * (1.0 + floor))
         for i in range(1, m):
-            cur = max(np.float64(values[r, i]), 0.0)
-            total += 0.5 * (prev + cur) * (grid[i] - grid[i - 1])
-            out[r, i] = total
-            prev = cur
-        if total > 0.0 and np.isfinite(total):
-            add = floor * total / span
-            norm = 1.0 / (total * (1.0 + floor))
-            for i in range(1, m):
-                out[r, i] = (out[r, i] + add * (grid[i] - grid[0])) * norm
-        else:  # no power: a uniform density
-            for i in range(1, m):
-                out[r, i] = (grid[i] - grid[0]) / span
-        out[r, m - 1] = 1.0
+            out[i] = (out[i] + add * (grid[i] - grid[0])) * norm
+    else:  # no power: a uniform density
+        for i in range(1, m):
+            out[i] = (grid[i] - grid[0]) / span
+    out[m - 1] = 1.0
+
+
+@nb.njit(cache=True, nogil=True)
+def _cdf_rows(values, grid, floor, out):  # pragma: no cover
+    """:func:`_cdf_of` of every row."""
+    for r in range(values.shape[0]):
+        _cdf_of(values[r], grid, floor, out[r])
 
 
 @nb.njit(cache=True, nogil=True)
