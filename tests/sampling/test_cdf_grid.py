@@ -70,3 +70,28 @@ def test_the_coarse_density_adds_under_a_percent_of_weight_variance(method: str,
     excess = (L * L / q).sum(1) * 0.25 / (L.sum(1) * 0.25) ** 2 - 1.0
     assert excess.max() < bound, excess.max()
     assert excess.mean() < bound / 4
+
+
+@pytest.mark.parametrize("illuminant", [None, "A"])
+def test_the_generators_sigmoid_values_are_the_models(illuminant: str | None) -> None:
+    # The compiled generator evaluates L_p(λ) itself (float64, the factor linear between
+    # 1 nm nodes); the model's evaluate_at does it in float32.
+    from specsource.spectra import upsample_coefficients
+
+    rng = np.random.default_rng(3)
+    rgb = rng.uniform(0.0, 1.0, (8, 9, 3)).astype(np.float32)
+    kw = {"mode": "reflectance", "illuminant": illuminant} if illuminant else {}
+    model = upsample_coefficients(
+        rgb, "jakob2019", dtype=np.float32, white_luminance_cd_m2=100.0, **kw
+    )
+    inputs = spectral._sigmoid_inputs(model)
+    assert inputs is not None
+    coef, scale, factor = inputs
+    pix = rng.integers(0, 72, 500)
+    lam = rng.uniform(380.0, 780.0, 500)
+    got = np.array(
+        [spectral._sigmoid_value(coef, scale, factor, p, w) for p, w in zip(pix, lam, strict=True)]
+    )
+    want = model.evaluate_at(lam, pix).astype(np.float64)
+    # float32's S(x) = ½ + x/(2√(1+x²)) loses relative precision where S is small (x ≪ 0)
+    np.testing.assert_allclose(got, want, rtol=2e-6, atol=1e-6 * np.abs(want).max())
