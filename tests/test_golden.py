@@ -82,7 +82,7 @@ GOLDEN: dict[str, str] = {
     "spectral-auto-lighttools": "81047f514cade4c92e267be50ff13815bba7c13828563653e7e45db980eca9ff",
     "spectral-bands-tm25": "4057a963eb1a80a872d2211a3dafa178df8149f7333d8a7cd75104e7079c4b99",
     "spectral-continuous-zemax": "9dc02d4a6f0abbcfb67e6e97a19470e3450c2acb44645e5c9ccfc6fc87dc55dc",
-    "spectral-otsu-rect-zemax": "c43b4ca00c5a1314d36eee30f7f0ae1b5873f412bc8003cbd353452fdd1c61f5",
+    "spectral-otsu-rect-zemax": "0a7bf6e6b955c855a28f4ecec1afabab053204ce9cc208993fa92964a8a8fafb",
     "spectral-photometric-tracepro": "df0cce9a4a80fa2db57f1eec7c243c0c7a7b1df9b6c6d91bd4e932258bbe8214",
     "spectral-reflectance-npy": "bda99f9533f16834e6c12900f09ce91ffdb06bb06dc3972c81a74f195fffc3f3",
 }

@@ -16,15 +16,24 @@ pixel's power as well: the colour is exact and the flux unchanged.  Where it
 would make a weight negative, that band is dropped and the system solved again on
 the rest; a pixel whose colour no non-negative combination of its bands can reach
 (possible with very few bands) keeps its non-negative best fit and is reported.
+
+Each pixel's ``c × c`` system (``c`` = 3 or 4) is solved in a compiled kernel by Cholesky
+after Jacobi scaling; a pixel whose system is singular or ill-conditioned (fewer active
+bands than constraints, no power) takes the pseudo-inverse instead, as before.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
-__all__ = ["Bands", "MatchReport", "uniform_bands", "xyz_matched_weights"]
+__all__ = ["Bands", "MatchReport", "integrate_bands", "uniform_bands", "xyz_matched_weights"]
+
+#: Compiled solve: a pixel whose Jacobi-scaled system has a Cholesky pivot below this (near
+#: singular, e.g. fewer active bands than constraints) takes the pseudo-inverse path.
+PIVOT_TOL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -129,6 +138,37 @@ def xyz_matched_weights(
         Non-negative band weights.
     report : MatchReport
     """
+    p = np.ascontiguousarray(band_power, np.float64)
+    xyz = np.ascontiguousarray(target_xyz, np.float64)
+    a = np.asarray(cmf_at_centres, np.float64).T  # (3, N)
+    if preserve_power and a.shape[1] >= 4:
+        a = np.vstack([a, np.ones(a.shape[1])])
+        xyz4 = np.hstack([xyz, p.sum(axis=1, keepdims=True)])
+    else:
+        xyz4 = xyz
+    w = np.empty_like(p)
+    fallback = np.zeros(p.shape[0], np.bool_)
+    if p.shape[0]:
+        _match_rows(p, np.ascontiguousarray(xyz4), np.ascontiguousarray(a), max_passes, w, fallback)
+    if fallback.any():
+        # Singular or ill-conditioned systems: the exact pseudo-inverse (rows are independent).
+        w[fallback] = _weights_pinv(p[fallback], xyz[fallback], cmf_at_centres, max_passes,
+                                    preserve_power)  # fmt: skip
+    err = np.abs(w @ a.T - xyz4)[:, :3]
+    scale = np.maximum(np.abs(xyz[:, 1]), 1e-300)
+    rel = err.max(axis=1) / scale
+    bad = rel > 1e-6
+    return w, MatchReport(unmatched=int(bad.sum()), max_relative_error=float(rel.max(initial=0.0)))
+
+
+def _weights_pinv(
+    band_power: np.ndarray,
+    target_xyz: np.ndarray,
+    cmf_at_centres: np.ndarray,
+    max_passes: int,
+    preserve_power: bool,
+) -> np.ndarray:
+    """:func:`xyz_matched_weights`' weights by the pseudo-inverse (any system, singular too)."""
     p = np.asarray(band_power, np.float64)
     xyz = np.asarray(target_xyz, np.float64)
     a = np.asarray(cmf_at_centres, np.float64).T  # (3, N)
@@ -148,9 +188,137 @@ def xyz_matched_weights(
         if not negative.any():
             break
         active &= ~negative
-    w = np.maximum(w, 0.0)
-    err = np.abs(w @ a.T - xyz)[:, :3]
-    scale = np.maximum(np.abs(xyz[:, 1]), 1e-300)
-    rel = err.max(axis=1) / scale
-    bad = rel > 1e-6
-    return w, MatchReport(unmatched=int(bad.sum()), max_relative_error=float(rel.max(initial=0.0)))
+    return np.maximum(w, 0.0)
+
+
+@nb.njit(cache=True, nogil=True)
+def _match_rows(p, xyz, a, max_passes, w, fallback):  # pragma: no cover
+    """:func:`_weights_pinv` per pixel with a direct solve: the ``c × c`` system
+    ``(A·diag(d)·Aᵀ)·λ = XYZ − A·d`` by Cholesky after Jacobi scaling.  A pixel whose system
+    is singular or ill-conditioned (a pivot below :data:`PIVOT_TOL`) is flagged in
+    ``fallback`` (its ``w`` row is then undefined)."""
+    n_pix, n = p.shape
+    c = a.shape[0]
+    m = np.empty((c, c))
+    r = np.empty(c)
+    s = np.empty(c)
+    d = np.empty(n)
+    active = np.empty(n, np.bool_)
+    for q in range(n_pix):
+        for b in range(n):
+            active[b] = p[q, b] > 0
+        ok = True
+        for _ in range(max_passes):
+            for b in range(n):
+                d[b] = p[q, b] if active[b] else 0.0
+            for i in range(c):
+                t = 0.0
+                for b in range(n):
+                    t += d[b] * a[i, b]
+                r[i] = xyz[q, i] - t
+                for j in range(i, c):
+                    t = 0.0
+                    for b in range(n):
+                        t += a[i, b] * d[b] * a[j, b]
+                    m[i, j] = t
+                    m[j, i] = t
+            # Jacobi scaling, then Cholesky of S·M·S (lower triangle in m).
+            for i in range(c):
+                if not m[i, i] > 0.0:
+                    ok = False
+                    break
+                s[i] = 1.0 / np.sqrt(m[i, i])
+            if not ok:
+                break
+            for i in range(c):
+                for j in range(c):
+                    m[i, j] *= s[i] * s[j]
+                r[i] *= s[i]
+            for j in range(c):
+                t = m[j, j]
+                for k in range(j):
+                    t -= m[j, k] * m[j, k]
+                if not t > PIVOT_TOL:
+                    ok = False
+                    break
+                t = np.sqrt(t)
+                m[j, j] = t
+                for i in range(j + 1, c):
+                    u = m[i, j]
+                    for k in range(j):
+                        u -= m[i, k] * m[j, k]
+                    m[i, j] = u / t
+            if not ok:
+                break
+            for i in range(c):  # L·y = S·r
+                t = r[i]
+                for k in range(i):
+                    t -= m[i, k] * r[k]
+                r[i] = t / m[i, i]
+            for i in range(c - 1, -1, -1):  # Lᵀ·z = y; λ = S·z
+                t = r[i]
+                for k in range(i + 1, c):
+                    t -= m[k, i] * r[k]
+                r[i] = t / m[i, i]
+            for i in range(c):
+                r[i] *= s[i]
+            negative = False
+            for b in range(n):
+                t = 0.0
+                for i in range(c):
+                    t += r[i] * a[i, b]
+                wb = d[b] * (1.0 + t)
+                w[q, b] = wb
+                if wb < 0:
+                    negative = True
+                    active[b] = False
+            if not negative:
+                break
+        if not ok:
+            fallback[q] = True
+            continue
+        for b in range(n):
+            if w[q, b] < 0:
+                w[q, b] = 0.0
+
+
+def integrate_bands(values: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """``max(values, 0) @ matrix.T`` in one compiled pass, without float64 temporaries.
+
+    Parameters
+    ----------
+    values : (P, G) ndarray
+        Spectra on the grid (float32 or float64); negative values count as zero.
+    matrix : (N, G) ndarray
+        :meth:`Bands.integration_matrix` of that grid.
+
+    Returns
+    -------
+    (P, N) ndarray
+        Band integrals.
+    """
+    mat = np.ascontiguousarray(matrix, np.float64)
+    nz = mat != 0
+    any_nz = nz.any(axis=1)
+    lo = np.where(any_nz, nz.argmax(axis=1), 0).astype(np.int64)
+    hi = np.where(any_nz, mat.shape[1] - nz[:, ::-1].argmax(axis=1), 0).astype(np.int64)
+    vals = np.asarray(values)
+    if vals.dtype not in (np.float32, np.float64):
+        vals = vals.astype(np.float64)
+    out = np.empty((vals.shape[0], mat.shape[0]))
+    _integrate_rows(np.ascontiguousarray(vals), mat, lo, hi, out)
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _integrate_rows(values, mat, lo, hi, out):  # pragma: no cover
+    """``out[p, b] = Σ_{lo_b ≤ g < hi_b} mat[b, g]·max(values[p, g], 0)``."""
+    for q in range(values.shape[0]):
+        for b in range(mat.shape[0]):
+            t = 0.0
+            for g in range(lo[b], hi[b]):
+                v = np.float64(values[q, g])
+                if v < 0.0:
+                    v = 0.0
+                t += mat[b, g] * v
+            out[q, b] = t

@@ -60,7 +60,7 @@ import numpy as np
 
 from specsource.geometry import Scene, Target
 from specsource.rays import RayBatch
-from specsource.sampling.bands import Bands, MatchReport, xyz_matched_weights
+from specsource.sampling.bands import Bands, MatchReport, integrate_bands, xyz_matched_weights
 from specsource.sampling.cells import CellIndex, find_cell
 from specsource.sampling.geometric import projected_solid_angle
 from specsource.sampling.kernels import geometry_vector, ray_at, record_views
@@ -283,38 +283,28 @@ class SpectralGenerator:
             cdf = np.empty((pix.size, self._grid.size))
             _cdf_rows(np.ascontiguousarray(values), self._grid, CDF_FLOOR, cdf)
             return cdf, cdf
-        spectra = np.maximum(
-            np.asarray(plan.model.evaluate(self._grid, index=pix), np.float64), 0.0
-        )
+        # Band integrals of max(L, 0) in one compiled pass, in the model's dtype.
+        power = integrate_bands(plan.model.evaluate(self._grid, index=pix), self._integrate)
         assert plan.target_xyz is not None  # band plans always carry their colours
         xyz = plan.target_xyz[pix]
-        w0, _ = xyz_matched_weights(spectra @ self._integrate.T, xyz, self._cmf_centres)
-        total = w0.sum(axis=1)
-        cdf = np.cumsum(w0, axis=1) / np.where(total > 0, total, 1.0)[:, None]
-        cdf[:, -1] = 1.0
+        w0, _ = xyz_matched_weights(power, xyz, self._cmf_centres)
         n = self._counts[pix].astype(np.float64)
         u = uniforms(self._systematic, pix)
         # Systematic sampling: ray k takes the band b with M_{b-1} ≤ k < M_b.
-        cum = np.clip(np.ceil(cdf * n[:, None] - u[:, None]), 0.0, n[:, None])
-        cum[:, -1] = n
-        m = np.diff(cum, axis=1, prepend=0.0)
-        prior = m * (total / n)[:, None]
+        cum, m, prior = np.empty_like(w0), np.empty_like(w0), np.empty_like(w0)
+        _systematic_counts(w0, w0.sum(axis=1), n, u, cum, m, prior)
         w, _ = xyz_matched_weights(prior, xyz, self._cmf_centres)
-        active = prior > 0
-        ratio = np.where(active, w / np.where(active, prior, 1.0), 1.0)
-        err = np.abs(w @ self._cmf_centres - xyz).max(axis=1) / np.maximum(xyz[:, 1], 1e-300)
-        inexact = (np.abs(ratio - 1.0) > MAX_CORRECTION).any(axis=1) | (err > 1e-6)
-        w[inexact] = prior[inexact]
+        fbar = mean_projected_solid_angle(self.scene, self.target, self.nx, self.ny, pix)
+        factor = K_M * self._cmf_centres[:, 1] if plan.photometric else np.ones(w.shape[1])
+        flux = np.empty_like(w)
+        inexact = np.empty(w.shape[0], np.bool_)
+        err = _corrected_flux(
+            w, prior, m, np.ascontiguousarray(xyz, np.float64), self._cmf_centres,
+            plan.pixel_area_m2 * fbar, factor, MAX_CORRECTION, flux, inexact,
+        )  # fmt: skip
         assert self._inexact is not None
         self._inexact[self._row_of[pix]] = inexact
-        self._max_err = max(self._max_err, float(err[~inexact].max(initial=0.0)))
-        fbar = mean_projected_solid_angle(self.scene, self.target, self.nx, self.ny, pix)
-        flux = (
-            np.divide(w, m, out=np.zeros_like(w), where=m > 0)
-            * (plan.pixel_area_m2 * fbar)[:, None]
-        )
-        if plan.photometric:
-            flux *= K_M * self._cmf_centres[:, 1]
+        self._max_err = max(self._max_err, err)
         return cum, flux
 
     def _tables_for(self, pix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -642,6 +632,62 @@ def _banded(
         f32[j, 7] = centres[band]
         i32[j, 8] = row
         i32[j, 9] = col
+
+
+@nb.njit(cache=True, nogil=True)
+def _systematic_counts(w0, total, n, u, cum, m, prior):  # pragma: no cover
+    """Band mode, step 1: the CDF of each pixel's weights ``w0`` (sums ``total``), the counts
+    ``M_b = clip(⌈n_p C_b − U_p⌉, 0, n_p)`` (``M_N = n_p``), the counts ``m_b`` and the
+    prior ``m_b·Σw0/n_p``."""
+    nb_ = w0.shape[1]
+    for q in range(w0.shape[0]):
+        div = total[q] if total[q] > 0 else 1.0
+        per = total[q] / n[q]
+        acc = 0.0
+        prev = 0.0
+        for b in range(nb_):
+            acc += w0[q, b]
+            if b == nb_ - 1:
+                c = n[q]
+            else:
+                c = min(max(np.ceil(acc / div * n[q] - u[q]), 0.0), n[q])
+            cum[q, b] = c
+            m[q, b] = c - prev
+            prior[q, b] = (c - prev) * per
+            prev = c
+
+
+@nb.njit(cache=True, nogil=True)
+def _corrected_flux(
+    w, prior, m, xyz, cmf, scale, factor, max_corr, flux, inexact
+):  # pragma: no cover
+    """Band mode, step 2: a pixel whose corrected weights ``w`` change a band by more than
+    ``max_corr`` or miss its XYZ by more than 1e-6 of ``Y`` keeps its ``prior`` (inexact);
+    the flux of a ray of band ``b`` is ``(W_b/m_b)·scale_p·factor_b``.  Returns the largest
+    relative XYZ error of the exact pixels."""
+    nb_ = w.shape[1]
+    worst = 0.0
+    for q in range(w.shape[0]):
+        bad = False
+        for b in range(nb_):
+            if prior[q, b] > 0 and abs(w[q, b] / prior[q, b] - 1.0) > max_corr:
+                bad = True
+        err = 0.0
+        for i in range(3):
+            t = 0.0
+            for b in range(nb_):
+                t += w[q, b] * cmf[b, i]
+            err = max(err, abs(t - xyz[q, i]))
+        err /= max(xyz[q, 1], 1e-300)
+        if err > 1e-6:
+            bad = True
+        inexact[q] = bad
+        if not bad:
+            worst = max(worst, err)
+        for b in range(nb_):
+            wb = prior[q, b] if bad else w[q, b]
+            flux[q, b] = wb / m[q, b] * scale[q] * factor[b] if m[q, b] > 0 else 0.0
+    return worst
 
 
 @nb.njit(cache=True, nogil=True)
