@@ -159,6 +159,7 @@ def test_study_without_optiland_refuses_before_writing(cli, tmp_path, monkeypatc
     assert not out.exists()
 
 
+@pytest.mark.slow  # several seconds: a full study
 def test_study_pictures_of_one_system_share_one_scale(tmp_path):
     from specsource.preview.studies import dispersion_study, slit_sources
 

@@ -200,6 +200,7 @@ def test_study_dispersion_command(cli, rayfile, tmp_path):
     assert r.code == 0 and "--system" in r.out and "--exr" in r.out
 
 
+@pytest.mark.slow  # several seconds: a full study
 def test_study_spectral_slit_command(cli, rayfile, tmp_path):
     out = tmp_path / "study"
     r = cli(

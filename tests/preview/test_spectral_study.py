@@ -242,6 +242,7 @@ def test_notch_through_a_sodium_filter(tmp_path):
     assert notch["notch-jakob2019"]["delta_E2000_mean"] > 10
 
 
+@pytest.mark.slow  # several seconds: a full study
 @pytest.mark.skipif(not HAS_OPTILAND, reason="optiland (the verify extra) is not installed")
 def test_prism_puts_the_upsampled_line_in_the_wrong_rows(tmp_path):
     report = spectral_slit_study(
