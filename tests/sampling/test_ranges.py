@@ -79,7 +79,9 @@ def test_tables_per_range_give_the_bytes_of_whole_image_tables(bands, monkeypatc
     same colour report."""
     import specsource.sampling.spectral as spectral
 
-    options = {"rays": 6000, "seed": 4, "chunk_rays": 1000, **({"bands": bands} if bands else {})}
+    # continuous: mallett2019, whose CDFs are tables (jakob2019's are built per ray, no table)
+    mode = {"bands": bands} if bands else {"method": "mallett2019"}
+    options = {"rays": 6000, "seed": 4, "chunk_rays": 1000, **mode}
     cached = specsource.plan(EXAMPLE, **options)
     whole = _bytes(cached.rays())
     monkeypatch.setattr(spectral, "TABLE_BUDGET_BYTES", 0)

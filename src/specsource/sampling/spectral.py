@@ -251,8 +251,9 @@ class SpectralGenerator:
         # Sigmoid spectra (jakob2019): each ray computes its pixel's CDF in the kernel.
         self._sigmoid = _sigmoid_inputs(plan.model) if plan.bands is None else None
         # Per-pixel tables: rows of the lit pixels, kept for the whole image when they fit.
-        self._lit = np.flatnonzero(counts > 0)
-        self._row_of = np.full(counts.size, -1, np.int64)
+        # (The sigmoid path keeps none: no index of its pixels either.)
+        self._lit = np.flatnonzero(counts > 0) if self._sigmoid is None else np.zeros(0, np.int64)
+        self._row_of = np.full(counts.size if self._sigmoid is None else 0, -1, np.int64)
         self._row_of[self._lit] = np.arange(self._lit.size)
         self._cache = self._lit.size * width * 8 <= TABLE_BUDGET_BYTES
         self._tables: tuple[np.ndarray, np.ndarray] | None = None
@@ -488,29 +489,44 @@ def _continuous_sigmoid(
                 x = (c0 * t + c1) * t + c2
                 val[c] = sc * (0.5 + 0.5 * x / np.sqrt(1.0 + x * x)) * fn[c]
             _cdf_of(val, grid, floor, cdf)
-        lo = 0
-        hi = m - 2
-        while lo < hi:
-            mid = (lo + hi + 1) >> 1
-            if cdf[mid] <= uw:
-                lo = mid
-            else:
-                hi = mid - 1
-        width = cdf[lo + 1] - cdf[lo]
-        h = grid[lo + 1] - grid[lo]
-        frac = min(max((uw - cdf[lo]) / width, 0.0), 1.0)
-        wl = grid[lo] + frac * h
+        wl, h, width = _invert(cdf, grid, uw)
         lam[j] = wl
         value = _sigmoid_value(coef, scale, factor, p, wl)
-        f32[j, 0] = y0
-        f32[j, 1] = y1
-        f32[j, 2] = y2
-        f32[j, 3] = d0
-        f32[j, 4] = d1
-        f32[j, 5] = d2
-        f32[j, 6] = gw * h / (width * n) * value * area
-        i32[j, 8] = row
-        i32[j, 9] = col
+        _store(f32, i32, j, y0, y1, y2, d0, d1, d2, gw * h / (width * n) * value * area, wl,
+               row, col)  # fmt: skip
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _invert(cdf, grid, uw):  # pragma: no cover
+    """The wavelength where the piecewise-linear ``cdf`` (on ``grid``, 0 to 1) reaches
+    ``uw``, and its cell's width ``h`` and mass ``width`` (the density there is width/h)."""
+    lo = 0
+    hi = grid.size - 2
+    while lo < hi:
+        mid = (lo + hi + 1) >> 1
+        if cdf[mid] <= uw:
+            lo = mid
+        else:
+            hi = mid - 1
+    width = cdf[lo + 1] - cdf[lo]
+    h = grid[lo + 1] - grid[lo]
+    frac = min(max((uw - cdf[lo]) / width, 0.0), 1.0)
+    return grid[lo] + frac * h, h, width
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _store(f32, i32, j, y0, y1, y2, d0, d1, d2, flux, wl, row, col):  # pragma: no cover
+    """Ray ``j``'s record: point, direction, flux, wavelength, pixel."""
+    f32[j, 0] = y0
+    f32[j, 1] = y1
+    f32[j, 2] = y2
+    f32[j, 3] = d0
+    f32[j, 4] = d1
+    f32[j, 5] = d2
+    f32[j, 6] = flux
+    f32[j, 7] = wl
+    i32[j, 8] = row
+    i32[j, 9] = col
 
 
 @nb.njit(cache=True, nogil=True)
@@ -608,16 +624,7 @@ def _banded(
             u1 = uniform(key ^ jitter[2], g)
             u2 = uniform(key ^ jitter[3], g)
             y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
-        f32[j, 0] = y0
-        f32[j, 1] = y1
-        f32[j, 2] = y2
-        f32[j, 3] = d0
-        f32[j, 4] = d1
-        f32[j, 5] = d2
-        f32[j, 6] = flux[t, band]
-        f32[j, 7] = centres[band]
-        i32[j, 8] = row
-        i32[j, 9] = col
+        _store(f32, i32, j, y0, y1, y2, d0, d1, d2, flux[t, band], centres[band], row, col)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -680,7 +687,6 @@ def _corrected_flux(
 def _continuous(
     gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cdf, grid, lam, weight, f32, i32
 ):  # pragma: no cover
-    last = grid.size - 1
     # Rays of one pixel together: its table row stays in cache (results do not change).
     order = locality_order(gen, np.uint64(starts[-1]))
     for i in range(gen.size):
@@ -698,30 +704,11 @@ def _continuous(
         u2 = _dim(3, g, k, n, p, jitter, strata, stratified)
         uw = _dim(4, g, k, n, p, jitter, strata, stratified)
         y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
-        # The grid cell c with cdf[c] <= uw < cdf[c + 1] (cdf[0] = 0, cdf[last] = 1).
-        lo = 0
-        hi = last - 1
-        while lo < hi:
-            mid = (lo + hi + 1) >> 1
-            if cdf[t, mid] <= uw:
-                lo = mid
-            else:
-                hi = mid - 1
-        width = cdf[t, lo + 1] - cdf[t, lo]
-        h = grid[lo + 1] - grid[lo]
-        frac = (uw - cdf[t, lo]) / width
-        frac = min(max(frac, 0.0), 1.0)
-        lam[j] = grid[lo] + frac * h
-        f32[j, 0] = y0
-        f32[j, 1] = y1
-        f32[j, 2] = y2
-        f32[j, 3] = d0
-        f32[j, 4] = d1
-        f32[j, 5] = d2
-        # G/(n·q) with q = width/h; the caller multiplies by L_p(λ)·A_p.
+        wl, h, width = _invert(cdf[t], grid, uw)
+        lam[j] = wl
+        # G/(n·q) with q = width/h; the caller multiplies by L_p(λ)·A_p and writes the flux.
         weight[j] = gw * h / (width * n)
-        i32[j, 8] = row
-        i32[j, 9] = col
+        _store(f32, i32, j, y0, y1, y2, d0, d1, d2, 0.0, wl, row, col)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
