@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
+from specsource._hugepages import prefer_base_pages
 from specsource._version import __version__
 
 if TYPE_CHECKING:
@@ -286,6 +287,7 @@ def _iter_quiet(argv: list[str]) -> Iterator[bool]:
 def main(argv: list[str] | None = None) -> None:
     """Run the command line and exit with its status code (0, 1, 2, or 128 + a signal)."""
     args = list(sys.argv[1:] if argv is None else argv)
+    prefer_base_pages()  # before NumPy is imported
     _STATE["verbose"] = bool(os.environ.get("SPECSOURCE_VERBOSE"))
     with _handlers(), _job_temp(), warnings.catch_warnings():
         warnings.showwarning = _show_warning

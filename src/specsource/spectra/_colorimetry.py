@@ -30,7 +30,7 @@ illuminant is extended with a constant, as colour-science extrapolates.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cache
@@ -42,6 +42,7 @@ import numpy.typing as npt
 from specsource.colourspace._colour import import_colour
 from specsource.colourspace.spaces import SPECTRAL_WHITES, resolve_colourspace, working_space
 from specsource.errors import OptionError
+from specsource.spectra._cache import cache_dir, input_key, load_npz, save_npz
 
 __all__ = [
     "DEFAULT_WAVELENGTHS_NM",
@@ -143,27 +144,94 @@ def interpolation_matrix(src_nm: np.ndarray, dst_nm: np.ndarray) -> np.ndarray:
     return P
 
 
+#: Version of the cached colour-science data (:func:`_colour_data`); bump to rebuild.
+_COLOUR_DATA_FORMAT = 1
+
+
+@cache
+def _colour_science_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("colour-science")
+    except PackageNotFoundError:  # pragma: no cover - colour imported from a source tree
+        return str(import_colour().__version__)
+
+
+def _colour_data(what: str, build: Callable[[], dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Arrays of colour-science's data, from the table cache or built once and cached.
+
+    Importing colour-science takes about a second (it imports SciPy's interpolation,
+    pandas, and matplotlib when installed), longer than the whole planning of a 4K
+    frame needs its data for: the few tables used on the planning path are kept in
+    :func:`~specsource.spectra._cache.cache_dir` keyed by colour-science's version,
+    so a run whose tables are cached never imports it.  The arrays are colour-science's
+    float64 values, stored losslessly.
+
+    Parameters
+    ----------
+    what
+        A name of the data (part of the file name and of the key).
+    build
+        Computes the arrays with colour-science (called on a cache miss).
+
+    Returns
+    -------
+    dict
+        Name → read-only array.
+    """
+    key = input_key(
+        {
+            "colour_data": what,
+            "colour-science": _colour_science_version(),
+            "format": _COLOUR_DATA_FORMAT,
+        }
+    )
+    path = cache_dir() / f"colour-{_file_part(what)}-{key}.npz"
+    got = load_npz(path, key)
+    if got is None:
+        arrays = build()
+        try:
+            save_npz(path, arrays, {"key": key, "what": what})
+        except OSError:  # a read-only cache only costs colour-science's import next time
+            pass
+    else:
+        arrays = got[0]
+    for a in arrays.values():
+        a.flags.writeable = False
+    return arrays
+
+
+def _file_part(text: str) -> str:
+    """``text`` with anything but letters, digits, ``-`` and ``_`` replaced by ``_``."""
+    return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in text)
+
+
 @cache
 def _cmfs_1nm() -> np.ndarray:
-    colour = import_colour()
-    cmfs = colour.MSDS_CMFS[_OBSERVER]
-    shape = colour.SpectralShape(*WAVELENGTH_DOMAIN_NM, 1)
-    values = cmfs.copy().align(shape).values
-    values.flags.writeable = False
-    return values
+    def build() -> dict[str, np.ndarray]:
+        colour = import_colour()
+        cmfs = colour.MSDS_CMFS[_OBSERVER]
+        shape = colour.SpectralShape(*WAVELENGTH_DOMAIN_NM, 1)
+        return {"values": np.asarray(cmfs.copy().align(shape).values, np.float64)}
+
+    return _colour_data("cmfs-1nm", build)["values"]
 
 
 @cache
 def _cmf_table() -> tuple[np.ndarray, np.ndarray]:
     """colour-science's 1 nm CMF table as stored, for :func:`cmfs_at` (it differs from
     :func:`_cmfs_1nm`, the same table aligned by colour-science, by ≤ 2e-15)."""
-    colour = import_colour()
-    cmfs = colour.MSDS_CMFS[_OBSERVER]
-    wl = np.array(cmfs.wavelengths, np.float64)
-    values = np.array(cmfs.values, np.float64)
-    wl.flags.writeable = False
-    values.flags.writeable = False
-    return wl, values
+
+    def build() -> dict[str, np.ndarray]:
+        cmfs = import_colour().MSDS_CMFS[_OBSERVER]
+        return {
+            "wavelengths": np.array(cmfs.wavelengths, np.float64),
+            "values": np.array(cmfs.values, np.float64),
+        }
+
+    data = _colour_data("cmf-table", build)
+    return data["wavelengths"], data["values"]
 
 
 def cmfs_at(wavelengths_nm: npt.ArrayLike) -> np.ndarray:
@@ -189,6 +257,10 @@ def cmfs_at(wavelengths_nm: npt.ArrayLike) -> np.ndarray:
 @cache
 def _illuminant_1nm_raw(name: str) -> np.ndarray:
     """Illuminant ``name`` at 1 nm over 360–830 nm, unnormalised (read-only, cached)."""
+    return _colour_data(f"illuminant-{name}", lambda: {"values": _build_illuminant(name)})["values"]
+
+
+def _build_illuminant(name: str) -> np.ndarray:
     colour = import_colour()
     lo, hi = WAVELENGTH_DOMAIN_NM
     wl = np.arange(lo, hi + 1.0, 1.0)
@@ -216,9 +288,7 @@ def _illuminant_1nm_raw(name: str) -> np.ndarray:
             k = inner_values[-1] / d_values[int(s_hi - lo)]
             beyond = wl > s_hi
             values[beyond] = k * d_values[beyond]
-    values = np.asarray(values, float)
-    values.flags.writeable = False
-    return values
+    return np.array(values, float)
 
 
 def _normalisation(raw_1nm: np.ndarray) -> float:
@@ -327,19 +397,25 @@ def colorimetry(colourspace: str = "sRGB") -> Colorimetry:
     Colorimetry
     """
     name = resolve_colourspace(colourspace)
-    colour = import_colour()
     cs_name, ill_name = SPECTRAL_COLOURSPACES[name]
-    primaries = np.array(colour.RGB_COLOURSPACES[cs_name].primaries, float)
     n = len(REFERENCE_WAVELENGTHS_NM)
     cmfs = np.array(_cmfs_1nm()[:n])
     ill = illuminant_spd(ill_name)
     weights = ill[:, None] * cmfs
     white = weights.sum(0)
     white_xy = white[:2] / white.sum()
-    m = np.asarray(colour.normalised_primary_matrix(primaries, white_xy), float)
-    arrays = [primaries, cmfs, ill, weights, white, m]
+
+    def build() -> dict[str, np.ndarray]:
+        colour = import_colour()
+        primaries = np.array(colour.RGB_COLOURSPACES[cs_name].primaries, float)
+        m = np.asarray(colour.normalised_primary_matrix(primaries, white_xy), float)
+        return {"primaries": primaries, "rgb_to_xyz": m}
+
+    # white_xy is a function of the cached CMFs and illuminant: the key need not hold it
+    data = _colour_data(f"colourspace-{cs_name}-{ill_name}", build)
+    primaries, m = data["primaries"], data["rgb_to_xyz"]
     m_inv = np.linalg.inv(m)
-    for a in [*arrays, m_inv]:
+    for a in (cmfs, ill, weights, white, m_inv):
         a.flags.writeable = False
     return Colorimetry(
         name=name,
