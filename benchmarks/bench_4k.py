@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -156,6 +157,8 @@ _STAGED = textwrap.dedent(
     """
     import json, resource, sys, time, warnings
     from pathlib import Path
+    from specsource._hugepages import prefer_base_pages
+    prefer_base_pages()  # as the command line does, before NumPy is imported
     from specsource.job import Job
     warnings.simplefilter("ignore")
     image, out, options = sys.argv[1], Path(sys.argv[2]), json.loads(sys.argv[3])
@@ -184,9 +187,15 @@ _STAGED = textwrap.dedent(
 
 
 def _child(
-    code: str, *args: str, timeout: float | None = None
+    code: str, *args: str, timeout: float | None = None, env: dict[str, str] | None = None
 ) -> tuple[dict[str, Any], float, str]:
-    """Run ``code`` in a fresh interpreter: its last stdout line as JSON, wall seconds, stdout."""
+    """Run ``code`` in a fresh interpreter: its last stdout line as JSON, wall seconds, stdout.
+
+    The child may write byte-code caches (``PYTHONDONTWRITEBYTECODE`` is dropped): an
+    installed package has them, and compiling specsource's sources on every start is not
+    what a user waits for.  ``env`` adds variables.
+    """
+    child_env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     t = time.perf_counter()
     proc = subprocess.run(
         [sys.executable, "-c", code, *args],
@@ -194,6 +203,7 @@ def _child(
         text=True,
         check=False,
         timeout=timeout,
+        env=child_env | (env or {}),
     )
     wall = time.perf_counter() - t
     if proc.returncode != 0:
@@ -224,7 +234,8 @@ def run(
     rgb3
         Also the rgb3 cases.
     floor_repeat
-        Runs of the floor (it is cheap; the best is kept, as the machine is shared).
+        Runs of the floor (per page setting) and of the dry run; the best of each is kept,
+        as the machine is shared.
     log
         Called with a line of progress, or None.
     """
@@ -233,13 +244,26 @@ def run(
         if log is not None:
             log(text)
 
-    say(f"floor: read the EXR + one 3x3 matrix per pixel (best of {floor_repeat})")
-    floors = [_child(_FLOOR, str(image)) for _ in range(max(1, floor_repeat))]
+    say(
+        f"floor: read the EXR + one 3x3 matrix per pixel (best of {floor_repeat} with NumPy's "
+        "huge pages and as many with base pages, as the command line asks)"
+    )
+    floors = [
+        _child(_FLOOR, str(image), env={"NUMPY_MADVISE_HUGEPAGE": pages})
+        for _ in range(max(1, floor_repeat))
+        for pages in ("1", "0")
+    ]
     floor, floor_wall, _ = min(floors, key=lambda f: f[1])
     say(f"  {floor_wall:.2f} s")
-    say("convert --dry-run (spectral, defaults)")
-    dry, dry_wall, dry_out = _child(
-        _DRY_RUN, "convert", str(image), "-o", str(work / "dry.sdf"), "--dry-run", "--json"
+    say(f"convert --dry-run (best of {floor_repeat}, as the floor)")
+    dry, dry_wall, dry_out = min(
+        (
+            _child(
+                _DRY_RUN, "convert", str(image), "-o", str(work / "dry.sdf"), "--dry-run", "--json"
+            )
+            for _ in range(max(1, floor_repeat))
+        ),
+        key=lambda d: d[1],
     )
     report = json.loads(dry_out) if dry_out.strip() else {}
     say(f"  {dry_wall:.2f} s")
@@ -274,6 +298,7 @@ def run(
         "dry_run": dry
         | {
             "process_s": dry_wall,
+            "repeat": max(1, floor_repeat),
             "estimated_seconds": report.get("estimated_seconds"),
             "n_rays": report.get("n_rays"),
         },
@@ -292,7 +317,7 @@ def markdown(res: dict[str, Any], width: int, height: int) -> str:
         "| | process s | in-process s | peak MB |",
         "|---|---:|---:|---:|",
         f"| floor: OpenImageIO read + 3 × 3 matrix (best of {fl.get('repeat', 1)}) | {fl['process_s']:.2f} | {fl['work_s']:.2f} | {fl['peak_mb']:.0f} |",
-        f"| `convert --dry-run` (spectral, defaults: {dr['n_rays']} rays) | {dr['process_s']:.2f} | "
+        f"| `convert --dry-run` (spectral, defaults: {dr['n_rays']} rays; best of {dr.get('repeat', 1)}) | {dr['process_s']:.2f} | "
         f"{dr['in_process_s']:.2f} | {dr['peak_mb']:.0f} |",
         f"| **dry-run ÷ floor** | **{ratio:.1f} ×** | {work_ratio:.1f} × | |",
         "",
@@ -339,7 +364,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-rgb3", action="store_true", help="skip the rgb3 cases")
     ap.add_argument("--json", type=Path, help="also write the results as JSON")
     ap.add_argument(
-        "--floor-repeat", type=int, default=3, help="runs of the floor, best kept (default 3)"
+        "--floor-repeat",
+        type=int,
+        default=3,
+        help="runs of the floor (per page setting) and of the dry run, best kept (default 3)",
     )
     args = ap.parse_args(argv)
     width, height = args.size or ((640, 360) if args.quick else (3840, 2160))

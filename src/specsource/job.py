@@ -317,7 +317,9 @@ class Job:
     def image(self) -> Image:
         """The decoded image (stage 1, :mod:`specsource.imaging`)."""
         from specsource.imaging.image import Image
+        from specsource.parallel.warmup import start_warmup
 
+        start_warmup()  # numba's start-up beside the decode
         if isinstance(self._source, Image):
             return self._source
         with self._stage("decode"):

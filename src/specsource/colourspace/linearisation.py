@@ -387,7 +387,9 @@ def _channels(image: Image) -> tuple[np.ndarray, np.ndarray | None, list[str]]:
         raise ImageError(image.path, f"no colour channels in {image.channel_names}")
     take = idx[:3] if len(idx) >= 3 else idx[:1]
     extra = [image.channel_names[i] for i in idx if i not in take]
-    colour = image.pixels[..., take]
+    # a leading run of channels is a view (the usual RGB/RGBA); others are gathered
+    k = len(take)
+    colour = image.pixels[..., :k] if take == list(range(k)) else image.pixels[..., take]
     alpha = image.pixels[..., a] if a is not None else None
     return colour, alpha, extra
 
