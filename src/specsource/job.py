@@ -277,7 +277,10 @@ class Job:
         frame_key: int | None = None,
         **options: Any,
     ) -> None:
-        from specsource.sampling.rng import resolve_seed
+        from specsource.parallel.warmup import start_warmup
+        from specsource.sampling.seed import resolve_seed
+
+        start_warmup()  # numba's start-up beside the decode
 
         if config is not None and options:
             raise OptionError(
@@ -317,9 +320,7 @@ class Job:
     def image(self) -> Image:
         """The decoded image (stage 1, :mod:`specsource.imaging`)."""
         from specsource.imaging.image import Image
-        from specsource.parallel.warmup import start_warmup
 
-        start_warmup()  # numba's start-up beside the decode
         if isinstance(self._source, Image):
             return self._source
         with self._stage("decode"):

@@ -4,32 +4,28 @@ The first compiled kernel a process calls — even one loaded from numba's cache
 numba initialise its CPU target (its typing and lowering registries, which import NumPy's
 and SciPy's linear algebra): about half a second, all in Python, before the first pixel is
 upsampled.  Decoding and linearising the image mostly run in OpenImageIO and NumPy without
-the GIL, so :func:`start_warmup` does that initialisation beside them by calling a trivial
-cached kernel on a daemon thread.  The thread imports only numba (already imported by the
-kernel modules) and this module, so it cannot deadlock with the main thread's imports;
-nothing waits for it, and a kernel called before it is done just waits on numba's compiler
-lock.
+the GIL, so :func:`start_warmup` imports numba and does that initialisation beside them,
+by calling a trivial cached kernel (:mod:`specsource.parallel._touch`) on a daemon thread.
+The thread imports only numba (whose imports never reach specsource) and that module, which
+nothing else imports, so it cannot deadlock with the main thread's imports; nothing waits
+for it, and a kernel called before it is done waits on numba's own locks.  This module
+imports nothing heavy.
 """
 
 from __future__ import annotations
 
 import threading
 
-import numba
-
 __all__ = ["start_warmup"]
 
 _STARTED = threading.Event()
 
 
-@numba.njit(cache=True, nogil=True)
-def _touch(x: int) -> int:  # pragma: no cover - compiled
-    return x + 1
-
-
 def _run() -> None:
     try:
-        _touch(1)
+        from specsource.parallel._touch import touch
+
+        touch(1)
     except Exception:  # pragma: no cover - a failed warm-up costs only its time
         pass
 

@@ -24,6 +24,8 @@ from enum import IntEnum
 import numba as nb
 import numpy as np
 
+from specsource.sampling.seed import resolve_seed
+
 __all__ = [
     "Purpose",
     "hash64",
@@ -52,13 +54,6 @@ class Purpose(IntEnum):
     SYSTEMATIC = 5
     ACCEPT = 6
     RETRY = 7
-
-
-def resolve_seed(seed: int | None) -> int:
-    """The job seed: ``seed`` itself, or fresh OS entropy (to be recorded) when None."""
-    if seed is None:
-        return int(np.random.SeedSequence().entropy)  # type: ignore[arg-type]
-    return int(seed)
 
 
 def mix64_int(z: int) -> int:
