@@ -115,6 +115,7 @@ def _psnr(obs, mean):
     return 10 * math.log10(float(mean.max()) ** 2 / float(np.mean((obs - mean) ** 2)))
 
 
+@pytest.mark.slow  # three renders of growing ray counts: about 2 s
 def test_psnr_grows_ten_db_per_decade_of_rays(tmp_path, image_png):
     normal, up, view = ORIENTATIONS["upright"]
     psnr, predicted = [], []

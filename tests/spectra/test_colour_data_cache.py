@@ -33,6 +33,7 @@ def _run(code: str, cache: Path, image: Path) -> str:
     return proc.stdout.strip()
 
 
+@pytest.mark.slow  # two fresh interpreters planning a frame: about 5 s
 def test_a_second_plan_never_imports_colour_science(tmp_path):
     import OpenImageIO as oiio
 
