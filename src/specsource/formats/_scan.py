@@ -6,6 +6,9 @@ dropped ray: check every value, renormalise the directions in float32 (the same
 operations, so the same bits) and find the bounds.  A batch it refuses goes through the
 NumPy path, which names the offending ray.  :func:`pack_table` fills a float32 table
 ``x y z l m n flux [λ]`` (:func:`~specsource.formats.records.ray_tables`).
+:func:`scan_pack` is :func:`scan_normalise` for the formats whose records are that table:
+in the same pass it writes the table (the renormalised directions go straight into it),
+so a batch is read once and no direction array is written.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["pack_table", "scan_normalise"]
+__all__ = ["N_STATS", "pack_table", "scan_normalise", "scan_pack"]
 
 #: Bounds gathered by :func:`scan_normalise`: x, y, z low, x, y, z high, λ low, λ high.
 N_STATS = 8
@@ -74,3 +77,51 @@ def pack_table(x, y, z, l, m, n, flux, wl, start, wavelength, out):  # noqa: E74
             out[j, 7] = wl[i]
         elif wavelength == 2:
             out[j, 7] = wl[i] / thousand
+
+
+@nb.njit(cache=True, nogil=True)
+def scan_pack(x, y, z, l, m, n, flux, wl, wavelength, table, stats):  # noqa: E741  # pragma: no cover
+    """:func:`scan_normalise` that writes the checked rays straight into their records.
+
+    The checks, the float32 renormalisation and the bounds are :func:`scan_normalise`'s
+    (the same operations, so the same bits); ``table`` receives the rows as
+    :func:`pack_table` writes them, with the renormalised directions (``wavelength``: 0
+    seven columns, 1 λ in nm, 2 λ/1000 in µm).  False (outputs unspecified) if any ray
+    needs the NumPy path."""
+    inf = np.inf
+    thousand = np.float32(1000.0)
+    lo0 = lo1 = lo2 = wlo = inf
+    hi0 = hi1 = hi2 = whi = -inf
+    for i in range(flux.size):
+        f = flux[i]
+        if not (f > 0 and f < inf):
+            return False
+        a, b, c, w = x[i], y[i], z[i], wl[i]
+        if not (np.isfinite(a) and np.isfinite(b) and np.isfinite(c) and w >= 0 and w < inf):
+            return False
+        p, q, r = l[i], m[i], n[i]
+        norm = np.sqrt(p * p + q * q + r * r)
+        if not (norm > 0 and norm < inf):
+            return False
+        table[i, 0] = a
+        table[i, 1] = b
+        table[i, 2] = c
+        table[i, 3] = p / norm
+        table[i, 4] = q / norm
+        table[i, 5] = r / norm
+        table[i, 6] = f
+        if wavelength == 1:
+            table[i, 7] = w
+        elif wavelength == 2:
+            table[i, 7] = w / thousand
+        lo0 = min(lo0, a)
+        hi0 = max(hi0, a)
+        lo1 = min(lo1, b)
+        hi1 = max(hi1, b)
+        lo2 = min(lo2, c)
+        hi2 = max(hi2, c)
+        wlo = min(wlo, w)
+        whi = max(whi, w)
+    stats[0], stats[1], stats[2], stats[3] = lo0, lo1, lo2, hi0
+    stats[4], stats[5], stats[6], stats[7] = hi1, hi2, wlo, whi
+    return True

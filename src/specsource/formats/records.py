@@ -144,7 +144,11 @@ def ray_tables(
 
 
 def write_float32_records(
-    fh: BinaryIO, batch: RayBatch, wavelength: Literal["nm", "um"] | None
+    fh: BinaryIO,
+    batch: RayBatch,
+    wavelength: Literal["nm", "um"] | None,
+    *,
+    table: NDArray[np.float32] | None = None,
 ) -> None:
     """Write the rays as little-endian float32 records ``x y z l m n flux [λ]``.
 
@@ -156,9 +160,18 @@ def write_float32_records(
         The rays.
     wavelength
         The 8th field's unit, or None for 7-field records (see :func:`ray_tables`).
+    table
+        The records of ``batch`` already packed (the writer's compiled scan,
+        :func:`~specsource.formats._scan.scan_pack`): written as they are, in one call.
     """
-    for table in ray_tables(batch, wavelength):
-        fh.write(table.data.cast("B"))
+    if table is not None:
+        expected = (len(batch), 7 if wavelength is None else 8)
+        if table.shape != expected or table.dtype != np.dtype("<f4"):
+            raise ValueError(f"packed records: expected {expected} '<f4', got {table.shape}")
+        fh.write(np.ascontiguousarray(table).data.cast("B"))
+        return
+    for block in ray_tables(batch, wavelength):
+        fh.write(block.data.cast("B"))
 
 
 def iter_records(

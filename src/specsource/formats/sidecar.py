@@ -33,11 +33,12 @@ import dataclasses
 import enum
 import json
 import os
+import threading
 import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -64,6 +65,7 @@ __all__ = [
     "legacy_sidecar_path",
     "read_sidecar",
     "sidecar_path",
+    "synced_binding",
     "write_sidecar",
 ]
 
@@ -199,12 +201,61 @@ def file_binding(path: str | os.PathLike[str], *, name: str | None = None) -> di
     }
 
 
+def synced_binding(fh: BinaryIO, path: Path, *, name: str | None = None) -> dict[str, Any]:
+    """:func:`file_binding` of the open file ``fh`` (at ``path``), read back while
+    ``fh`` is flushed to disk (``os.fsync``) on another thread.
+
+    The digest is of the bytes read back from ``path`` once ``fh`` has been flushed
+    (:meth:`~io.BufferedWriter.flush` is called here), as :func:`file_binding` after a
+    sync; the sync and the hashing (which releases the GIL) overlap.  Both are complete
+    on return.
+
+    Parameters
+    ----------
+    fh
+        The file, open for writing; it stays open.
+    path
+        Its name, to read it back.
+    name
+        The name to record (default: ``path``'s own name).
+
+    Returns
+    -------
+    dict
+        As :func:`file_binding`.
+
+    Raises
+    ------
+    OSError
+        If the sync fails or the file cannot be read.
+    """
+    fh.flush()
+    failed: list[BaseException] = []
+
+    def sync() -> None:
+        try:
+            os.fsync(fh.fileno())
+        except BaseException as exc:  # re-raised on the calling thread
+            failed.append(exc)
+
+    syncing = threading.Thread(target=sync, name="specsource-fsync", daemon=True)
+    syncing.start()
+    try:
+        binding = file_binding(path, name=name)
+    finally:
+        syncing.join()
+    if failed:
+        raise failed[0]
+    return binding
+
+
 def commit(
     tmp: Path,
     path: Path,
     payload: Mapping[str, Any] | None,
     *,
     protect: Iterable[str | os.PathLike[str] | None] = (),
+    binding: Mapping[str, Any] | None = None,
 ) -> tuple[Path | None, dict[str, Any] | None]:
     """Put a finished temporary ray file in place, with its bound sidecar first.
 
@@ -232,6 +283,9 @@ def commit(
         The provenance, or None to write no sidecar.
     protect
         Files that must not be replaced (the input).
+    binding
+        :func:`file_binding` of ``tmp`` (named ``path``'s name) when the caller has it,
+        e.g. from :func:`synced_binding`; by default ``tmp`` is hashed here.
 
     Returns
     -------
@@ -254,9 +308,11 @@ def commit(
         os.replace(tmp, path)
         fsync_directory(directory)
         return None, None
+    if binding is None:
+        binding = file_binding(tmp, name=path.name)
     record = {
         key: value for key, value in dict(payload).items() if key not in BINDING_FIELDS
-    } | file_binding(tmp, name=path.name)
+    } | dict(binding)
     side_tmp = write_temp_text(side, dump_sidecar(path, record))
     backup = link_temp(side)
     try:

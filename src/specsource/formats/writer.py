@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from specsource.errors import OptionError, RayFileError
 from specsource.formats._files import check_output, create_temp, os_reason, unlink_quietly
-from specsource.formats.sidecar import commit, dump_sidecar, sidecar_path
+from specsource.formats.sidecar import commit, dump_sidecar, sidecar_path, synced_binding
 from specsource.rays import RayBatch
 
 __all__ = [
@@ -60,6 +60,8 @@ Units = Literal["radiometric", "photometric"]
 MAX_LISTED_WAVELENGTHS = 32
 
 _FIELDS_CHECKED = ("x_mm", "y_mm", "z_mm", "l", "m", "n", "wavelength_nm")
+#: Native float32 is the records' little-endian float32 (the packed tables are native).
+_LITTLE_ENDIAN = np.dtype(np.float32) == np.dtype("<f4")
 
 
 @dataclass(frozen=True)
@@ -176,6 +178,11 @@ class RayWriter(abc.ABC):
     #: Set (before ``__init__``) by :func:`~specsource.formats.ranges.range_writer`: the
     #: writer then encodes rays for a range of a file and creates no file.
     _detached: bool = False
+    #: True for a format whose records are the float32 table ``x y z l m n flux [λ]`` of
+    #: :func:`~specsource.formats.records.ray_tables`, λ in :attr:`record_wavelength`:
+    #: the compiled check of a batch then packs that table in the same pass
+    #: (:meth:`_packed_table`).
+    float32_records: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -212,8 +219,8 @@ class RayWriter(abc.ABC):
         self._fh: BinaryIO | None = None
         self.n_rays = 0
         self.n_dropped = 0
-        # The batch last returned by the compiled scan of _prepare, and its bounds.
-        self._stats: tuple[RayBatch, np.ndarray] | None = None
+        # The batch last returned by the compiled scan of _prepare, and what the scan found.
+        self._stats: _Scanned | None = None
         self._n_seen = 0
         self._flux_sum = 0.0
         self._lo = np.full(3, np.inf)
@@ -259,6 +266,12 @@ class RayWriter(abc.ABC):
     def _trailer_bytes(self) -> bytes:
         """Bytes appended after the last ray at close (none by default)."""
         return b""
+
+    @property
+    def record_wavelength(self) -> Literal["nm", "um"] | None:
+        """The unit of the records' 8th column, or None for 7 columns (formats with
+        :attr:`float32_records`)."""
+        return None
 
     @property
     def record_bytes(self) -> int | None:
@@ -379,11 +392,17 @@ class RayWriter(abc.ABC):
             self._fh.seek(0)
             self._fh.write(header)
             self._fh.flush()
-            os.fsync(self._fh.fileno())
+            binding = None
+            if self.metadata is None:
+                os.fsync(self._fh.fileno())
+            else:  # the file's digest is read back while it goes to disk
+                binding = synced_binding(self._fh, self._tmp_path, name=self.path.name)
             self._fh.close()
             summary = self._make_summary()
             metadata = self.metadata(summary) if callable(self.metadata) else self.metadata
-            sidecar, record = commit(self._tmp_path, self.path, metadata, protect=self._protect)
+            sidecar, record = commit(
+                self._tmp_path, self.path, metadata, protect=self._protect, binding=binding
+            )
         except OSError as exc:
             self.abort()
             raise RayFileError(self.path, f"cannot finish the file: {os_reason(exc)}") from exc
@@ -440,11 +459,13 @@ class RayWriter(abc.ABC):
 
     def _prepare(self, batch: RayBatch) -> RayBatch:
         """Check a batch, drop zero-flux rays and renormalise the directions (float32)."""
-        fast = _scan_fast(batch)
+        if self.float32_records and _LITTLE_ENDIAN:
+            fast = _scan_pack(batch, self.record_wavelength)
+        else:
+            fast = _scan_fast(batch)
         if fast is not None:
-            rays, stats = fast
-            self._stats = (rays, stats)
-            return rays
+            self._stats = fast
+            return fast.rays
         flux = batch.flux
         good = np.isfinite(flux) & (flux >= 0)
         if not good.all():
@@ -498,11 +519,11 @@ class RayWriter(abc.ABC):
     def _account(self, rays: RayBatch) -> None:
         self.n_rays += len(rays)
         self._flux_sum += float(np.sum(rays.flux, dtype=np.float64))
-        known = self._stats
+        known = self._scanned(rays)
         self._stats = None
         wl = rays.wavelength_nm
-        if known is not None and known[0] is rays:  # bounds found by the compiled scan
-            st = known[1]
+        if known is not None:  # bounds found by the compiled scan
+            st = known.stats
             for axis in range(3):
                 self._lo[axis] = min(self._lo[axis], float(st[axis]))
                 self._hi[axis] = max(self._hi[axis], float(st[3 + axis]))
@@ -517,6 +538,24 @@ class RayWriter(abc.ABC):
             self._wl_max = max(self._wl_max, float(wl.max()))
         if self._wl_distinct is not None:
             self._wl_distinct = _merge_distinct(self._wl_distinct, wl, MAX_LISTED_WAVELENGTHS)
+
+    def _scanned(self, rays: RayBatch) -> _Scanned | None:
+        """What the compiled scan of :meth:`_prepare` found, if ``rays`` is its batch."""
+        known = self._stats
+        return known if known is not None and known.rays is rays else None
+
+    def _packed_table(self, rays: RayBatch) -> NDArray[np.float32] | None:
+        """The records of ``rays`` packed by the compiled scan (formats with
+        :attr:`float32_records`), or None: :meth:`_write_rays` encodes them itself."""
+        known = self._scanned(rays)
+        return None if known is None else known.table
+
+    def _min_wavelength_nm(self, rays: RayBatch) -> float:
+        """The smallest wavelength of validated ``rays`` (known from the scan), nm."""
+        known = self._scanned(rays)
+        if known is not None:
+            return float(known.stats[6])
+        return float(rays.wavelength_nm.min()) if len(rays) else np.inf
 
     def _make_summary(self) -> WriteSummary:
         if self.n_rays == 0:
@@ -588,19 +627,81 @@ def _merge_distinct(
     return known.astype(np.float32)
 
 
-def _scan_fast(batch: RayBatch) -> tuple[RayBatch, np.ndarray] | None:
+@dataclass(frozen=True, eq=False)
+class _Scanned:
+    """A batch checked by a compiled scan (:func:`_scan_fast`, :func:`_scan_pack`).
+
+    Attributes
+    ----------
+    rays
+        The checked batch, directions renormalised.
+    stats
+        Its bounds (:data:`~specsource.formats._scan.N_STATS` float64).
+    table
+        Its float32 records, when the scan packed them.
+    """
+
+    rays: RayBatch
+    stats: np.ndarray
+    table: NDArray[np.float32] | None = None
+
+
+#: The eight columns a compiled scan checks: x, y, z, l, m, n, flux, wavelength.
+_Columns = tuple[
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray
+]
+
+
+def _scan_columns(batch: RayBatch) -> _Columns | None:
+    """The batch's eight checked columns, when all float32 (the compiled scans' input)."""
+    if not len(batch):
+        return None
+    cols: _Columns = (batch.x_mm, batch.y_mm, batch.z_mm, batch.l, batch.m, batch.n,
+                      batch.flux, batch.wavelength_nm)  # fmt: skip
+    if any(c.dtype != np.float32 for c in cols):
+        return None
+    return cols
+
+
+def _scan_pack(batch: RayBatch, wavelength: Literal["nm", "um"] | None) -> _Scanned | None:
+    """The checked batch with its float32 records packed, in one compiled pass; None
+    when some ray needs the NumPy path of :meth:`RayWriter._prepare`.
+
+    Parameters
+    ----------
+    batch
+        The rays as given.
+    wavelength
+        The records' 8th column (:func:`~specsource.formats.records.ray_tables`).
+
+    Returns
+    -------
+    _Scanned or None
+        Its ``rays`` have the directions as views of the ``table``'s columns.
+    """
+    from specsource.formats._scan import N_STATS, scan_pack
+
+    cols = _scan_columns(batch)
+    if cols is None:
+        return None
+    table = np.empty((len(batch), 7 if wavelength is None else 8), np.float32)
+    stats = np.empty(N_STATS)
+    mode = {None: 0, "nm": 1, "um": 2}[wavelength]
+    if not scan_pack(*cols, mode, table, stats):
+        return None
+    rays = dataclasses.replace(batch, l=table[:, 3], m=table[:, 4], n=table[:, 5])
+    return _Scanned(rays, stats, table)
+
+
+def _scan_fast(batch: RayBatch) -> _Scanned | None:
     """The checked, renormalised batch and its bounds in one compiled pass, or None when
     some ray needs the NumPy path of :meth:`RayWriter._prepare` (an error or a drop)."""
     from specsource.formats._scan import N_STATS, scan_normalise
 
-    if not len(batch):
+    cols = _scan_columns(batch)
+    if cols is None:
         return None
-    f32 = np.float32
-    cols = (batch.x_mm, batch.y_mm, batch.z_mm, batch.l, batch.m, batch.n, batch.flux,
-            batch.wavelength_nm)  # fmt: skip
-    if any(c.dtype != f32 for c in cols):
-        return None
-    out = np.empty((3, len(batch)), f32)
+    out = np.empty((3, len(batch)), np.float32)
     stats = np.empty(N_STATS)
     if not scan_normalise(*cols, out[0], out[1], out[2], stats):
         return None
@@ -616,4 +717,4 @@ def _scan_fast(batch: RayBatch) -> tuple[RayBatch, np.ndarray] | None:
         row=batch.row,
         col=batch.col,
     )
-    return rays, stats
+    return _Scanned(rays, stats)

@@ -36,7 +36,7 @@ import struct
 import warnings
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, BinaryIO, Final
+from typing import Any, BinaryIO, Final, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -118,6 +118,7 @@ class ZemaxWriter(RayWriter):
     format_name = "zemax"
     suffixes = (".sdf", ".dat")
     batch_sums = ("_flux_sum", "_flux_wl_sum")
+    float32_records = True
 
     @property
     def record_bytes(self) -> int:
@@ -155,6 +156,11 @@ class ZemaxWriter(RayWriter):
         )
 
     @property
+    def record_wavelength(self) -> Literal["um"] | None:
+        """``"um"``: the 8th field of format 2 is λ in µm; None for format 0 (7 fields)."""
+        return "um" if self.ray_format == SPECTRAL else None
+
+    @property
     def header_wavelength_um(self) -> float:
         """The header's Wavelength field, µm: 0 for format 2, else the flux-weighted mean."""
         if self.ray_format == SPECTRAL or self.total_flux <= 0:
@@ -186,7 +192,7 @@ class ZemaxWriter(RayWriter):
             raise RayFileError(
                 self.path, f"more than {_MAX_RAYS} rays; a Zemax source file holds at most that"
             )
-        if self.ray_format == SPECTRAL and not (batch.wavelength_nm > 0).all():
+        if self.ray_format == SPECTRAL and not self._min_wavelength_nm(batch) > 0:
             raise RayFileError(
                 self.path,
                 "rays with wavelength 0 nm (unknown) cannot go in a Zemax spectral source file "
@@ -194,7 +200,7 @@ class ZemaxWriter(RayWriter):
             )
 
     def _write_rays(self, fh: BinaryIO, batch: RayBatch) -> None:
-        write_float32_records(fh, batch, "um" if self.ray_format == SPECTRAL else None)
+        write_float32_records(fh, batch, self.record_wavelength, table=self._packed_table(batch))
         if self.ray_format == FLUX_ONLY:
             self._flux_wl_sum += float(
                 np.dot(batch.flux.astype(np.float64), batch.wavelength_nm.astype(np.float64))
