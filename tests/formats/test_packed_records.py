@@ -14,6 +14,7 @@ import json
 import os
 import struct
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -23,6 +24,7 @@ from specsource.errors import RayFileError
 from specsource.formats import open_writer, sidecar_path
 from specsource.formats import writer as writer_mod
 from specsource.formats._scan import N_STATS, pack_table, scan_normalise, scan_pack
+from specsource.formats.lighttools import LightToolsWriter
 from specsource.formats.ranges import (
     absorb,
     compact,
@@ -32,16 +34,12 @@ from specsource.formats.ranges import (
     write_range,
 )
 from specsource.formats.sidecar import file_binding, synced_binding
+from specsource.formats.tm25 import TM25Writer
+from specsource.formats.writer import RayWriter
 from specsource.formats.zemax import ZemaxWriter
 from specsource.rays import RayBatch
 
 WAVELENGTHS_NM = (464.0, 549.0, 611.0)
-
-
-class _EncodingZemaxWriter(ZemaxWriter):
-    """The Zemax writer without the packed fast path: every batch encoded on writing."""
-
-    float32_records = False
 
 
 def _strided(batch: RayBatch) -> RayBatch:
@@ -109,20 +107,33 @@ def test_the_packed_batch_keeps_its_columns_and_views_its_directions() -> None:
     assert scanned.table[:, 7].tobytes() == (b.wavelength_nm / np.float32(1000)).tobytes()
 
 
-@pytest.mark.filterwarnings("ignore:.*keeps no per-ray wavelength")  # .dat: one wavelength
-@pytest.mark.parametrize("suffix", [".sdf", ".dat"])
-def test_packed_and_encoded_files_are_byte_identical(tmp_path: Path, suffix: str) -> None:
+#: Every writer of float32 records, and options: (suffix, writer, options).
+PACKED_WRITERS = [
+    (".sdf", ZemaxWriter, {}),
+    (".dat", ZemaxWriter, {}),
+    (".ray", LightToolsWriter, {}),
+    (".ray", LightToolsWriter, {"wavelength_column": False}),
+    (".tm25ray", TM25Writer, {"creation_date": "2024-05-06T07:08:09+00:00"}),
+]
+
+
+@pytest.mark.filterwarnings("ignore:.*(keeps no|dropped)")  # one wavelength, or none
+@pytest.mark.parametrize(("suffix", "cls", "options"), PACKED_WRITERS)
+def test_packed_and_encoded_files_are_byte_identical(
+    tmp_path: Path, suffix: str, cls: type[RayWriter], options: dict[str, Any]
+) -> None:
+    assert cls.float32_records
+    encoding = type(f"Encoding{cls.__name__}", (cls,), {"float32_records": False})
     paths = []
-    for cls in (ZemaxWriter, _EncodingZemaxWriter):
-        out = tmp_path / f"{cls.__name__}{suffix}"
-        with cls(out, description="same", metadata={"k": 1}) as w:
+    for writer_cls in (cls, encoding):
+        out = tmp_path / f"{writer_cls.__name__}{suffix}"
+        with writer_cls(out, description="same", metadata={"k": 1}, **options) as w:
             for batch in _batches():
                 w.write(batch)
+        assert (w.summary.n_rays, w.summary.n_dropped) == (2478, 100)
         paths.append(out)
     packed, encoded = paths
     assert packed.read_bytes() == encoded.read_bytes()
-    header = struct.unpack_from("<iI", packed.read_bytes())
-    assert header == (1010, w.summary.n_rays) and w.summary.n_dropped == 100
     assert json.loads(sidecar_path(packed).read_text())["file_sha256"] == _sha256(encoded)
 
 

@@ -30,7 +30,7 @@ import struct
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, BinaryIO, Final
+from typing import Any, BinaryIO, Final, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -127,6 +127,7 @@ class LightToolsWriter(WavelengthColumnWriter):
 
     format_name = "lighttools"
     suffixes = (".ray",)
+    float32_records = True
     wavelength_unit = "nm"
 
     @property
@@ -158,7 +159,7 @@ class LightToolsWriter(WavelengthColumnWriter):
         return TRAILER
 
     def _check_rays(self, batch: RayBatch) -> None:
-        if self.wavelength_column and not (batch.wavelength_nm > 0).all():
+        if self.wavelength_column and not self._min_wavelength_nm(batch) > 0:
             raise RayFileError(
                 self.path,
                 "rays with wavelength 0 nm (unknown) cannot go in a LightTools file with "
@@ -166,7 +167,12 @@ class LightToolsWriter(WavelengthColumnWriter):
             )
 
     def _write_rays(self, fh: BinaryIO, batch: RayBatch) -> None:
-        write_float32_records(fh, batch, self.wavelength_field)
+        write_float32_records(fh, batch, self.record_wavelength, table=self._packed_table(batch))
+
+    @property
+    def record_wavelength(self) -> Literal["nm", "um"] | None:
+        """The records' 8th field (:attr:`wavelength_field`), or None for 7 fields."""
+        return self.wavelength_field
 
     def _after_close(self) -> None:
         if not self.wavelength_column and (lost := self._lost_wavelengths()):

@@ -50,7 +50,7 @@ import struct
 from collections.abc import Iterable
 from datetime import datetime
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -158,6 +158,7 @@ class TM25Writer(RayWriter):
 
     format_name = "tm25"
     suffixes = (".tm25ray",)
+    float32_records = True
 
     @property
     def record_bytes(self) -> int:
@@ -292,7 +293,7 @@ class TM25Writer(RayWriter):
                     f"{float(wl[np.argmax(wrong)]):g} nm); give every wavelength in "
                     "wavelengths_nm, or none, to write a wavelength per ray",
                 )
-        elif not (wl > 0).all():
+        elif not self._min_wavelength_nm(batch) > 0:
             raise RayFileError(
                 self.path,
                 "rays with wavelength 0 nm (unknown) cannot go in a TM-25 file with a "
@@ -300,9 +301,13 @@ class TM25Writer(RayWriter):
                 "single-wavelength variant",
             )
 
+    @property
+    def record_wavelength(self) -> Literal["nm"] | None:
+        """``"nm"`` with a wavelength per ray, else None (7 fields)."""
+        return "nm" if self.spectral_id == PER_RAY_WAVELENGTH else None
+
     def _write_rays(self, fh: BinaryIO, batch: RayBatch) -> None:
-        per_ray = self.spectral_id == PER_RAY_WAVELENGTH
-        write_float32_records(fh, batch, "nm" if per_ray else None)
+        write_float32_records(fh, batch, self.record_wavelength, table=self._packed_table(batch))
 
 
 # --------------------------------------------------------------------------- reader
