@@ -296,7 +296,38 @@ def main(argv: list[str] | None = None) -> None:
         for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning):
             warnings.filterwarnings("ignore", category=category)  # for developers, not users
         code = _run(args)
-    sys.exit(code if isinstance(code, int) else 0)
+    code = code if isinstance(code, int) else 0
+    if argv is None:  # the program itself (not a caller in this process): it ends here
+        _end_process(code)
+    sys.exit(code)
+
+
+def _end_process(code: int) -> None:
+    """End the process now, without the interpreter's teardown, once its work is done.
+
+    Python's finalisation collects and frees every object: with numba loaded (its typing
+    and lowering registries, LLVM wrappers) that took 0.3–0.4 s after a 2.5 s dry run of a
+    4K frame.  Here the atexit handlers run (temporary folders, logging, Dask), standard
+    output and error are flushed, and the process exits with ``code``.  When any other
+    non-daemon thread is alive (work still running) it returns, and :func:`sys.exit` ends
+    the process as usual.  Only for the process's own run: :func:`main` called in-process
+    (tests) never comes here.
+    """
+    import atexit
+
+    if any(
+        t.is_alive() and not t.daemon
+        for t in threading.enumerate()
+        if t is not threading.main_thread()
+    ):
+        return
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: nothing more to say
+            pass
+    os._exit(code)
 
 
 def _run(args: list[str]) -> int:
