@@ -11,6 +11,7 @@ pair of tables (duck-typed :class:`~specsource.spectra.jakob2019.Jakob2019Table`
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -233,18 +234,68 @@ _NODE_CACHE: dict[tuple[Any, ...], np.ndarray] = {}
 
 
 def _node_integrals(table: Jakob2019Table, grid: np.ndarray, W: np.ndarray, tag: Any) -> np.ndarray:
-    """Per node of a table: ``Σ_m S(t_m; c_node) W[m, k]`` and its gradient (cached)."""
+    """Per node of a table: ``Σ_m S(t_m; c_node) W[m, k]`` and its gradient (cached).
+
+    Cached in memory, and on disk (:func:`_node_file`) for the package's own tables: a 4K
+    frame's plan needs the emission slice's 196,608 nodes at 1 nm, a tenth of a second
+    of compiled work that every run would repeat.
+    """
     key = (table.key, id(table), table.kind, tag, W.shape)
     got = _NODE_CACHE.get(key)
     if got is not None:
         return got
-    c = _flat_nodes(table)
-    vals = np.empty((len(c), 4 * W.shape[1]))
-    sigmoid_node_sums(c, normalised_wavelength(grid), W, vals)
+    path = _node_file(table, grid, W)
+    vals = _load_nodes(path, (table.coefficients.size // 3, 4 * W.shape[1]))
+    if vals is None:
+        c = _flat_nodes(table)
+        vals = np.empty((len(c), 4 * W.shape[1]))
+        sigmoid_node_sums(c, normalised_wavelength(grid), W, vals)
+        if path is not None:
+            _save_nodes(path, vals)
     if len(_NODE_CACHE) > 32:
         _NODE_CACHE.clear()
     _NODE_CACHE[key] = vals
     return vals
+
+
+#: Version of the node-integral files; bump when :func:`sigmoid_node_sums` changes.
+_NODE_FORMAT = 1
+
+
+def _node_file(table: Jakob2019Table, grid: np.ndarray, W: np.ndarray) -> Path | None:
+    """The cache file of a table's node integrals for ``(grid, W)``; None for a table read
+    from a file (its key names the file, not its contents)."""
+    if not isinstance(table.key, str) or table.key.startswith("file:"):
+        return None
+    from specsource.spectra._cache import cache_dir, input_key
+
+    digest = input_key(
+        {"table": table.key, "kind": table.kind, "grid": grid, "W": W, "format": _NODE_FORMAT}
+    )
+    return cache_dir() / f"jakob2019-nodes-{table.kind}-{digest}.npy"
+
+
+def _load_nodes(path: Path | None, shape: tuple[int, int]) -> np.ndarray | None:
+    if path is None or not path.is_file():
+        return None
+    try:
+        vals = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError):
+        return None
+    if vals.shape != shape or vals.dtype != np.float64:
+        return None
+    return vals
+
+
+def _save_nodes(path: Path, vals: np.ndarray) -> None:
+    from specsource.spectra._cache import atomic_file
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_file(path, suffix=".npy") as tmp, open(tmp, "wb") as f:
+            np.save(f, vals, allow_pickle=False)
+    except OSError:  # a read-only cache only costs the computation next time
+        pass
 
 
 def _flat_nodes(table: Jakob2019Table) -> np.ndarray:
