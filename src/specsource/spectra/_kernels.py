@@ -39,6 +39,9 @@ _jit = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 #: Pixels per thread task (large enough to amortise the scheduling).
 _BLOCK = 4096
 
+#: Bins of the 3-D table's level search (a power of two: ``g / G`` is exact).
+_LEVEL_BINS = 1024
+
 
 @_jit
 def rgb_summary(flat: np.ndarray) -> tuple[bool, float, float]:  # pragma: no cover - compiled
@@ -236,6 +239,13 @@ def jakob_lookup(
     K = values_out.shape[1]
     all_rows = index.shape[0] == 0 or index[0] < 0
     nb = (n + _BLOCK - 1) // _BLOCK
+    # first[g]: the number of levels ≤ g / G; g = ⌊min(m, 1)·G⌋ has g / G ≤ m (G a power of two)
+    first = np.zeros(_LEVEL_BINS + 1, np.int64)
+    below = 0
+    for g in range(_LEVEL_BINS + 1):
+        while below < T and levels[below] <= g / _LEVEL_BINS:
+            below += 1
+        first[g] = below
     for b in numba.prange(nb):
         offs = np.empty(8, np.int64)
         wts = np.empty(8)
@@ -324,6 +334,53 @@ def jakob_lookup(
                         v[o3, q] + 0.5 * (v[o3, g] * d30 + v[o3, g + 1] * d31 + v[o3, g + 2] * d32)
                     )
                     values_out[p, q] = a * s
+                continue
+            if use_cube and not integrals:
+                # The 3-D table (the brighter pixels): _corners' eight nodes and weights and
+                # its level search, unrolled; the level search starts at the count of levels
+                # at or below ⌊m·G⌋ / G (``first``, exact) and steps on in order.
+                s = min(vmax / levels[1], 1.0)
+                i, m, j, tj, k, tk = _chroma(r0 / s, r1 / s, r2 / s, T)
+                lo = first[int(min(m, 1.0) * _LEVEL_BINS)]
+                while lo < T and levels[lo] <= m:
+                    lo += 1
+                L = min(max(lo - 1, 0), T - 2)
+                tl = min(max((m - levels[L]) / (levels[L + 1] - levels[L]), 0.0), 1.0)
+                o0 = ((i * T + L) * T + j) * T + k
+                o2 = o0 + T
+                o4 = o0 + T * T
+                o6 = o4 + T
+                ul = 1.0 - tl
+                uj = 1.0 - tj
+                uk = 1.0 - tk
+                a0 = ul * uj
+                a1 = ul * tj
+                a2 = tl * uj
+                a3 = tl * tj
+                w0 = a0 * uk
+                w1 = a0 * tk
+                w2 = a1 * uk
+                w3 = a1 * tk
+                w4 = a2 * uk
+                w5 = a2 * tk
+                w6 = a3 * uk
+                w7 = a3 * tk
+                co = cube_coefficients
+                scale_out[p] = s
+                for q in range(3):
+                    values_out[p, q] = (
+                        (
+                            (
+                                (
+                                    (((0.0 + w0 * co[o0, q]) + w1 * co[o0 + 1, q]) + w2 * co[o2, q])
+                                    + w3 * co[o2 + 1, q]
+                                )
+                                + w4 * co[o4, q]
+                            )
+                            + w5 * co[o4 + 1, q]
+                        )
+                        + w6 * co[o6, q]
+                    ) + w7 * co[o6 + 1, q]
                 continue
             nc, s, cube = _corners(
                 r0, r1, r2, S, T, levels, use_slice, use_cube, emission_max, offs, wts
