@@ -28,6 +28,10 @@ import math
 
 import numba
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 __all__ = ["jakob_lookup", "rgb_summary", "sigmoid_fill", "sigmoid_node_sums", "sigmoid_sums"]
 
@@ -38,6 +42,10 @@ _jit = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 
 #: Pixels per thread task (large enough to amortise the scheduling).
 _BLOCK = 4096
+
+#: Pixels per group of the 3-D table path: their cells are found (and prefetched) first,
+#: then gathered, so that the table's cache misses overlap.
+_GATHER = 16
 
 #: Bins of the 3-D table's level search (a power of two: ``g / G`` is exact).
 _LEVEL_BINS = 1024
@@ -78,6 +86,27 @@ def rgb_summary(flat: np.ndarray) -> tuple[bool, float, float]:  # pragma: no co
         los[b] = lo
         his[b] = hi
     return bool(bad.any()), float(los.min()) if nb else np.inf, float(his.max()) if nb else -np.inf
+
+
+@intrinsic
+def _prefetch(typingctx, array, row, col):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """Prefetch ``array[row, col]`` (2-D, C order) into all cache levels: a hint, no load."""
+    sig = types.void(array, row, col)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(
+            context, builder, signature.args[0], ary, [args[1], args[2]], wraparound=False
+        )
+        i8p = builder.bitcast(ptr, ir.IntType(8).as_pointer())
+        i32 = ir.IntType(32)
+        fnty = ir.FunctionType(ir.VoidType(), [i8p.type, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0i8")
+        # read, high temporal locality, data cache
+        builder.call(fn, [i8p, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -252,173 +281,206 @@ def jakob_lookup(
         acc = np.empty(K)
         cs = np.empty(3)
         sv = np.empty(t_exact.shape[0])
-        for p in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
-            row = p if all_rows else index[p]
-            r0 = float(rgb[row, 0])
-            r1 = float(rgb[row, 1])
-            r2 = float(rgb[row, 2])
-            if r0 == r1 and r1 == r2:
-                s = 2.0 * max(r0, max(r1, r2))
-                scale_out[p] = s
-                for q in range(K):
-                    values_out[p, q] = grey_values[q] * s if integrals else grey_values[q]
-                continue
-            vmax = max(r0, max(r1, r2))
-            if use_slice and (not use_cube or vmax <= emission_max):
-                # The emission slice (most pixels): _corners' four nodes and weights, unrolled.
-                s = 2.0 * vmax
-                i, _m, j, tj, k, tk = _chroma(r0 / s, r1 / s, r2 / s, S)
-                o0 = (i * S + j) * S + k
-                o1 = o0 + S
-                o2 = o0 + 1
-                o3 = o0 + S + 1
-                w0 = (1.0 - tj) * (1.0 - tk)
-                w1 = tj * (1.0 - tk)
-                w2 = (1.0 - tj) * tk
-                w3 = tj * tk
-                co = slice_coefficients
-                scale_out[p] = s
+        pend = np.empty(_GATHER, np.int64)
+        pend_o = np.empty(_GATHER, np.int64)
+        pend_w = np.empty((_GATHER, 8))
+        stop = min(n, (b + 1) * _BLOCK)
+        for a in range(b * _BLOCK, stop, _GATHER):
+            npend = 0
+            for p in range(a, min(stop, a + _GATHER)):
+                row = p if all_rows else index[p]
+                r0 = float(rgb[row, 0])
+                r1 = float(rgb[row, 1])
+                r2 = float(rgb[row, 2])
+                if r0 == r1 and r1 == r2:
+                    s = 2.0 * max(r0, max(r1, r2))
+                    scale_out[p] = s
+                    for q in range(K):
+                        values_out[p, q] = grey_values[q] * s if integrals else grey_values[q]
+                    continue
+                vmax = max(r0, max(r1, r2))
+                if use_slice and (not use_cube or vmax <= emission_max):
+                    # The emission slice (most pixels): _corners' four nodes and weights, unrolled.
+                    s = 2.0 * vmax
+                    i, _m, j, tj, k, tk = _chroma(r0 / s, r1 / s, r2 / s, S)
+                    o0 = (i * S + j) * S + k
+                    o1 = o0 + S
+                    o2 = o0 + 1
+                    o3 = o0 + S + 1
+                    w0 = (1.0 - tj) * (1.0 - tk)
+                    w1 = tj * (1.0 - tk)
+                    w2 = (1.0 - tj) * tk
+                    w3 = tj * tk
+                    co = slice_coefficients
+                    scale_out[p] = s
+                    for q in range(3):
+                        cs[q] = (
+                            ((0.0 + w0 * co[o0, q]) + w1 * co[o1, q]) + w2 * co[o2, q]
+                        ) + w3 * co[o3, q]
+                    if not integrals:
+                        for q in range(K):
+                            values_out[p, q] = cs[q]
+                        continue
+                    c0 = cs[0]
+                    c1 = cs[1]
+                    c2 = cs[2]
+                    d00 = c0 - co[o0, 0]
+                    d01 = c1 - co[o0, 1]
+                    d02 = c2 - co[o0, 2]
+                    d10 = c0 - co[o1, 0]
+                    d11 = c1 - co[o1, 1]
+                    d12 = c2 - co[o1, 2]
+                    d20 = c0 - co[o2, 0]
+                    d21 = c1 - co[o2, 1]
+                    d22 = c2 - co[o2, 2]
+                    d30 = c0 - co[o3, 0]
+                    d31 = c1 - co[o3, 1]
+                    d32 = c2 - co[o3, 2]
+                    spread = 0.0  # in _corners' order (c, then q), as the loop below
+                    spread = max(spread, abs(d00))
+                    spread = max(spread, abs(d01))
+                    spread = max(spread, abs(d02))
+                    spread = max(spread, abs(d10))
+                    spread = max(spread, abs(d11))
+                    spread = max(spread, abs(d12))
+                    spread = max(spread, abs(d20))
+                    spread = max(spread, abs(d21))
+                    spread = max(spread, abs(d22))
+                    spread = max(spread, abs(d30))
+                    spread = max(spread, abs(d31))
+                    spread = max(spread, abs(d32))
+                    if spread > spread_max:
+                        _exact(c0, c1, c2, s, t_exact, weights_exact, sv, values_out, p)
+                        continue
+                    v = slice_values
+                    for q in range(K):
+                        g = K + 3 * q
+                        a = 0.0
+                        a += w0 * (
+                            v[o0, q]
+                            + 0.5 * (v[o0, g] * d00 + v[o0, g + 1] * d01 + v[o0, g + 2] * d02)
+                        )
+                        a += w1 * (
+                            v[o1, q]
+                            + 0.5 * (v[o1, g] * d10 + v[o1, g + 1] * d11 + v[o1, g + 2] * d12)
+                        )
+                        a += w2 * (
+                            v[o2, q]
+                            + 0.5 * (v[o2, g] * d20 + v[o2, g + 1] * d21 + v[o2, g + 2] * d22)
+                        )
+                        a += w3 * (
+                            v[o3, q]
+                            + 0.5 * (v[o3, g] * d30 + v[o3, g + 1] * d31 + v[o3, g + 2] * d32)
+                        )
+                        values_out[p, q] = a * s
+                    continue
+                if use_cube and not integrals:
+                    # The 3-D table (the brighter pixels): _corners' eight nodes and weights and
+                    # its level search, unrolled; the search starts at the count of levels at
+                    # or below ⌊m·G⌋ / G (``first``, exact) and steps on in order.  The cell's
+                    # gather waits for the group's end (below); its node pairs are prefetched.
+                    s = min(vmax / levels[1], 1.0)
+                    i, m, j, tj, k, tk = _chroma(r0 / s, r1 / s, r2 / s, T)
+                    lo = first[int(min(m, 1.0) * _LEVEL_BINS)]
+                    while lo < T and levels[lo] <= m:
+                        lo += 1
+                    L = min(max(lo - 1, 0), T - 2)
+                    tl = min(max((m - levels[L]) / (levels[L + 1] - levels[L]), 0.0), 1.0)
+                    o0 = ((i * T + L) * T + j) * T + k
+                    co = cube_coefficients
+                    _prefetch(co, o0, 0)
+                    _prefetch(co, o0 + 1, 2)
+                    _prefetch(co, o0 + T, 0)
+                    _prefetch(co, o0 + T + 1, 2)
+                    _prefetch(co, o0 + T * T, 0)
+                    _prefetch(co, o0 + T * T + 1, 2)
+                    _prefetch(co, o0 + T * T + T, 0)
+                    _prefetch(co, o0 + T * T + T + 1, 2)
+                    ul = 1.0 - tl
+                    uj = 1.0 - tj
+                    uk = 1.0 - tk
+                    a0 = ul * uj
+                    a1 = ul * tj
+                    a2 = tl * uj
+                    a3 = tl * tj
+                    wp = pend_w[npend]
+                    wp[0] = a0 * uk
+                    wp[1] = a0 * tk
+                    wp[2] = a1 * uk
+                    wp[3] = a1 * tk
+                    wp[4] = a2 * uk
+                    wp[5] = a2 * tk
+                    wp[6] = a3 * uk
+                    wp[7] = a3 * tk
+                    pend[npend] = p
+                    pend_o[npend] = o0
+                    npend += 1
+                    scale_out[p] = s
+                    continue
+                nc, s, cube = _corners(
+                    r0, r1, r2, S, T, levels, use_slice, use_cube, emission_max, offs, wts
+                )
+                coef = cube_coefficients if cube else slice_coefficients
                 for q in range(3):
-                    cs[q] = (((0.0 + w0 * co[o0, q]) + w1 * co[o1, q]) + w2 * co[o2, q]) + w3 * co[
-                        o3, q
-                    ]
+                    cs[q] = 0.0
+                for c in range(nc):
+                    for q in range(3):
+                        cs[q] += wts[c] * coef[offs[c], q]
+                scale_out[p] = s
                 if not integrals:
                     for q in range(K):
                         values_out[p, q] = cs[q]
                     continue
-                c0 = cs[0]
-                c1 = cs[1]
-                c2 = cs[2]
-                d00 = c0 - co[o0, 0]
-                d01 = c1 - co[o0, 1]
-                d02 = c2 - co[o0, 2]
-                d10 = c0 - co[o1, 0]
-                d11 = c1 - co[o1, 1]
-                d12 = c2 - co[o1, 2]
-                d20 = c0 - co[o2, 0]
-                d21 = c1 - co[o2, 1]
-                d22 = c2 - co[o2, 2]
-                d30 = c0 - co[o3, 0]
-                d31 = c1 - co[o3, 1]
-                d32 = c2 - co[o3, 2]
-                spread = 0.0  # in _corners' order (c, then q), as the loop below
-                spread = max(spread, abs(d00))
-                spread = max(spread, abs(d01))
-                spread = max(spread, abs(d02))
-                spread = max(spread, abs(d10))
-                spread = max(spread, abs(d11))
-                spread = max(spread, abs(d12))
-                spread = max(spread, abs(d20))
-                spread = max(spread, abs(d21))
-                spread = max(spread, abs(d22))
-                spread = max(spread, abs(d30))
-                spread = max(spread, abs(d31))
-                spread = max(spread, abs(d32))
+                spread = 0.0
+                for c in range(nc):
+                    for q in range(3):
+                        spread = max(spread, abs(cs[q] - coef[offs[c], q]))
                 if spread > spread_max:
-                    _exact(c0, c1, c2, s, t_exact, weights_exact, sv, values_out, p)
+                    _exact(cs[0], cs[1], cs[2], s, t_exact, weights_exact, sv, values_out, p)
                     continue
-                v = slice_values
+                vals = cube_values if cube else slice_values
                 for q in range(K):
-                    g = K + 3 * q
-                    a = 0.0
-                    a += w0 * (
-                        v[o0, q] + 0.5 * (v[o0, g] * d00 + v[o0, g + 1] * d01 + v[o0, g + 2] * d02)
-                    )
-                    a += w1 * (
-                        v[o1, q] + 0.5 * (v[o1, g] * d10 + v[o1, g + 1] * d11 + v[o1, g + 2] * d12)
-                    )
-                    a += w2 * (
-                        v[o2, q] + 0.5 * (v[o2, g] * d20 + v[o2, g + 1] * d21 + v[o2, g + 2] * d22)
-                    )
-                    a += w3 * (
-                        v[o3, q] + 0.5 * (v[o3, g] * d30 + v[o3, g + 1] * d31 + v[o3, g + 2] * d32)
-                    )
-                    values_out[p, q] = a * s
-                continue
-            if use_cube and not integrals:
-                # The 3-D table (the brighter pixels): _corners' eight nodes and weights and
-                # its level search, unrolled; the level search starts at the count of levels
-                # at or below ⌊m·G⌋ / G (``first``, exact) and steps on in order.
-                s = min(vmax / levels[1], 1.0)
-                i, m, j, tj, k, tk = _chroma(r0 / s, r1 / s, r2 / s, T)
-                lo = first[int(min(m, 1.0) * _LEVEL_BINS)]
-                while lo < T and levels[lo] <= m:
-                    lo += 1
-                L = min(max(lo - 1, 0), T - 2)
-                tl = min(max((m - levels[L]) / (levels[L + 1] - levels[L]), 0.0), 1.0)
-                o0 = ((i * T + L) * T + j) * T + k
+                    acc[q] = 0.0
+                for c in range(nc):
+                    o = offs[c]
+                    d0 = cs[0] - coef[o, 0]
+                    d1 = cs[1] - coef[o, 1]
+                    d2 = cs[2] - coef[o, 2]
+                    for q in range(K):
+                        g = K + 3 * q
+                        acc[q] += wts[c] * (
+                            vals[o, q]
+                            + 0.5 * (vals[o, g] * d0 + vals[o, g + 1] * d1 + vals[o, g + 2] * d2)
+                        )
+                for q in range(K):
+                    values_out[p, q] = acc[q] * s
+
+            # the group's 3-D table cells: Σ_c w_c · node_c in _corners' order (l, j, k)
+            co = cube_coefficients
+            for x in range(npend):
+                p = pend[x]
+                o0 = pend_o[x]
                 o2 = o0 + T
                 o4 = o0 + T * T
                 o6 = o4 + T
-                ul = 1.0 - tl
-                uj = 1.0 - tj
-                uk = 1.0 - tk
-                a0 = ul * uj
-                a1 = ul * tj
-                a2 = tl * uj
-                a3 = tl * tj
-                w0 = a0 * uk
-                w1 = a0 * tk
-                w2 = a1 * uk
-                w3 = a1 * tk
-                w4 = a2 * uk
-                w5 = a2 * tk
-                w6 = a3 * uk
-                w7 = a3 * tk
-                co = cube_coefficients
-                scale_out[p] = s
+                w = pend_w[x]
                 for q in range(3):
                     values_out[p, q] = (
                         (
                             (
                                 (
-                                    (((0.0 + w0 * co[o0, q]) + w1 * co[o0 + 1, q]) + w2 * co[o2, q])
-                                    + w3 * co[o2 + 1, q]
+                                    (
+                                        ((0.0 + w[0] * co[o0, q]) + w[1] * co[o0 + 1, q])
+                                        + w[2] * co[o2, q]
+                                    )
+                                    + w[3] * co[o2 + 1, q]
                                 )
-                                + w4 * co[o4, q]
+                                + w[4] * co[o4, q]
                             )
-                            + w5 * co[o4 + 1, q]
+                            + w[5] * co[o4 + 1, q]
                         )
-                        + w6 * co[o6, q]
-                    ) + w7 * co[o6 + 1, q]
-                continue
-            nc, s, cube = _corners(
-                r0, r1, r2, S, T, levels, use_slice, use_cube, emission_max, offs, wts
-            )
-            coef = cube_coefficients if cube else slice_coefficients
-            for q in range(3):
-                cs[q] = 0.0
-            for c in range(nc):
-                for q in range(3):
-                    cs[q] += wts[c] * coef[offs[c], q]
-            scale_out[p] = s
-            if not integrals:
-                for q in range(K):
-                    values_out[p, q] = cs[q]
-                continue
-            spread = 0.0
-            for c in range(nc):
-                for q in range(3):
-                    spread = max(spread, abs(cs[q] - coef[offs[c], q]))
-            if spread > spread_max:
-                _exact(cs[0], cs[1], cs[2], s, t_exact, weights_exact, sv, values_out, p)
-                continue
-            vals = cube_values if cube else slice_values
-            for q in range(K):
-                acc[q] = 0.0
-            for c in range(nc):
-                o = offs[c]
-                d0 = cs[0] - coef[o, 0]
-                d1 = cs[1] - coef[o, 1]
-                d2 = cs[2] - coef[o, 2]
-                for q in range(K):
-                    g = K + 3 * q
-                    acc[q] += wts[c] * (
-                        vals[o, q]
-                        + 0.5 * (vals[o, g] * d0 + vals[o, g + 1] * d1 + vals[o, g + 2] * d2)
-                    )
-            for q in range(K):
-                values_out[p, q] = acc[q] * s
+                        + w[6] * co[o6, q]
+                    ) + w[7] * co[o6 + 1, q]
 
 
 @numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
