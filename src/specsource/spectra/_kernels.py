@@ -10,7 +10,7 @@ the output.
 Kernels
 -------
 :func:`rgb_summary`
-    One pass over linear RGB: any non-finite value, the minimum and maximum.
+    NumPy's min and max of linear RGB: any non-finite value, the minimum and maximum.
 :func:`jakob_lookup`
     The jakob2019 table lookup (grey/black closed forms, emission slice for
     ``max ≤ 0.5`` or all pixels, 3-D table above), interpolating any per-node
@@ -25,6 +25,7 @@ Kernels
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
@@ -51,9 +52,12 @@ _GATHER = 16
 _LEVEL_BINS = 1024
 
 
-@_jit
-def rgb_summary(flat: np.ndarray) -> tuple[bool, float, float]:  # pragma: no cover - compiled
+def rgb_summary(flat: np.ndarray) -> tuple[bool, float, float]:
     """Whether any value is NaN/Inf, and the minimum and maximum of the finite ones.
+
+    NumPy's reductions (SIMD, one pass each): the minimum is NaN where any value is NaN
+    and −Inf where any is −Inf, the maximum NaN or +Inf likewise, so both are finite
+    exactly where every value is.
 
     Parameters
     ----------
@@ -63,37 +67,26 @@ def rgb_summary(flat: np.ndarray) -> tuple[bool, float, float]:  # pragma: no co
     -------
     nonfinite : bool
     lo, hi : float
-        ``+inf``, ``-inf`` for no pixels.
+        ``+inf``, ``-inf`` for no pixels (or no finite values).
     """
-    n = flat.shape[0]
-    nb = (n + _BLOCK - 1) // _BLOCK
-    bad = np.zeros(nb, np.bool_)
-    los = np.full(nb, np.inf)
-    his = np.full(nb, -np.inf)
-    for b in numba.prange(nb):
-        lo = np.inf
-        hi = -np.inf
-        nf = False
-        for p in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
-            for q in range(3):
-                v = float(flat[p, q])
-                if not math.isfinite(v):
-                    nf = True
-                else:
-                    lo = min(lo, v)
-                    hi = max(hi, v)
-        bad[b] = nf
-        los[b] = lo
-        his[b] = hi
-    return bool(bad.any()), float(los.min()) if nb else np.inf, float(his.max()) if nb else -np.inf
+    if not flat.size:
+        return False, np.inf, -np.inf
+    lo = float(flat.min())
+    hi = float(flat.max())
+    if math.isfinite(lo) and math.isfinite(hi):
+        return False, lo, hi
+    finite = flat[np.isfinite(flat)]  # the refusal path only
+    if not finite.size:
+        return True, np.inf, -np.inf
+    return True, float(finite.min()), float(finite.max())
 
 
-@intrinsic
-def _prefetch(typingctx, array, row, col):  # type: ignore[no-untyped-def]  # pragma: no cover
-    """Prefetch ``array[row, col]`` (2-D, C order) into all cache levels: a hint, no load."""
+def _prefetch_intrinsic(typingctx, array, row, col):  # pragma: no cover - compiled
+    """``_prefetch(array, row, col)``: prefetch ``array[row, col]`` (2-D) into all cache
+    levels (``llvm.prefetch``: a hint, no load, no fault)."""
     sig = types.void(array, row, col)
 
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+    def codegen(context, builder, signature, args):
         ary = context.make_array(signature.args[0])(context, builder, args[0])
         ptr = cgutils.get_item_pointer(
             context, builder, signature.args[0], ary, [args[1], args[2]], wraparound=False
@@ -107,6 +100,9 @@ def _prefetch(typingctx, array, row, col):  # type: ignore[no-untyped-def]  # pr
         return context.get_dummy_value()
 
     return sig, codegen
+
+
+_prefetch: Any = intrinsic(_prefetch_intrinsic)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -285,9 +281,9 @@ def jakob_lookup(
         pend_o = np.empty(_GATHER, np.int64)
         pend_w = np.empty((_GATHER, 8))
         stop = min(n, (b + 1) * _BLOCK)
-        for a in range(b * _BLOCK, stop, _GATHER):
+        for group in range(b * _BLOCK, stop, _GATHER):
             npend = 0
-            for p in range(a, min(stop, a + _GATHER)):
+            for p in range(group, min(stop, group + _GATHER)):
                 row = p if all_rows else index[p]
                 r0 = float(rgb[row, 0])
                 r1 = float(rgb[row, 1])
