@@ -14,7 +14,9 @@ Kernels
 :func:`jakob_lookup`
     The jakob2019 table lookup (grey/black closed forms, emission slice for
     ``max ≤ 0.5`` or all pixels, 3-D table above), interpolating any per-node
-    values (the coefficients, or a tabulated integral).
+    values (the coefficients, or a tabulated integral); the coefficients' slice and
+    3-D cells unrolled, the 3-D cells of each group of pixels found (and their nodes
+    prefetched) before they are gathered, so that the table's cache misses overlap.
 :func:`sigmoid_fill`
     ``scale · S(t; c) · factor`` on a wavelength grid (dense spectra).
 :func:`sigmoid_sums`
