@@ -119,16 +119,17 @@ _FLOOR = textwrap.dedent(
 
 _DRY_RUN = textwrap.dedent(
     """
-    import json, resource, sys, time
+    import atexit, json, resource, sys, time
     t0 = time.perf_counter()
+    def report():  # the program ends in main(), as `specsource` does; its atexit handlers run
+        print()
+        print(json.dumps({"in_process_s": time.perf_counter() - t0,
+                          "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}),
+              flush=True)
+    atexit.register(report)
     from specsource.cli.main import main
-    try:
-        main(sys.argv[1:])
-    except SystemExit as e:
-        code = e.code if isinstance(e.code, int) else 0
-    print()
-    print(json.dumps({"in_process_s": time.perf_counter() - t0, "code": code,
-                      "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+    sys.argv = ["specsource", *sys.argv[1:]]
+    main()
     """
 )
 
