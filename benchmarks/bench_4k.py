@@ -210,7 +210,8 @@ def _child(
     if proc.returncode != 0:
         raise SystemExit(f"benchmark child failed ({proc.returncode}):\n{proc.stderr[-4000:]}")
     lines = proc.stdout.strip().splitlines()
-    return json.loads(lines[-1]), wall, "\n".join(lines[:-1])
+    data = json.loads(lines[-1]) | {"code": proc.returncode}
+    return data, wall, "\n".join(lines[:-1])
 
 
 def run(

@@ -75,6 +75,9 @@ _STOPPING = [
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 @pytest.mark.parametrize("name", _STOPPING)
 def test_signal_mid_write_removes_temporaries_and_keeps_the_old_output(tmp_path, name):
+    if signal.getsignal(getattr(signal, name)) is signal.SIG_IGN:
+        # e.g. SIGHUP under nohup: the command inherits it ignored and keeps it so, by design
+        pytest.skip(f"{name} is ignored in this process and its children")
     rng = np.random.default_rng(0)
     image = write_image(tmp_path / "in.png", rng.integers(128, 256, (64, 64, 3)).astype(np.uint8))
     out_dir = tmp_path / "out"
