@@ -22,14 +22,14 @@ __all__ = ["N_STATS", "pack_table", "scan_normalise", "scan_pack"]
 N_STATS = 8
 
 
-@nb.njit(cache=True, nogil=True)
-def scan_normalise(x, y, z, l, m, n, flux, wl, out_l, out_m, out_n, stats):  # noqa: E741  # pragma: no cover
-    """Check and renormalise a batch; False (outputs unspecified) if any ray needs the
-    NumPy path: a flux that is not finite and > 0, a non-finite position or wavelength,
-    a negative wavelength, or a direction whose float32 norm is not finite and > 0.
-
-    ``stats`` (float64, :data:`N_STATS`) receives the bounds of x, y, z and λ."""
+@nb.njit(cache=True, nogil=True, inline="always")
+def _scan(x, y, z, l, m, n, flux, wl, out_l, out_m, out_n, wavelength, table, stats):  # noqa: E741  # pragma: no cover
+    """The one pass of :func:`scan_normalise` and :func:`scan_pack`: the renormalised
+    directions go to ``out_l, out_m, out_n``, or with ``table`` rows (when it has any) the
+    whole record does."""
     inf = np.inf
+    thousand = np.float32(1000.0)
+    packed = table.shape[0] > 0
     lo0 = lo1 = lo2 = wlo = inf
     hi0 = hi1 = hi2 = whi = -inf
     for i in range(flux.size):
@@ -43,9 +43,22 @@ def scan_normalise(x, y, z, l, m, n, flux, wl, out_l, out_m, out_n, stats):  # n
         norm = np.sqrt(p * p + q * q + r * r)
         if not (norm > 0 and norm < inf):
             return False
-        out_l[i] = p / norm
-        out_m[i] = q / norm
-        out_n[i] = r / norm
+        if packed:
+            table[i, 0] = a
+            table[i, 1] = b
+            table[i, 2] = c
+            table[i, 3] = p / norm
+            table[i, 4] = q / norm
+            table[i, 5] = r / norm
+            table[i, 6] = f
+            if wavelength == 1:
+                table[i, 7] = w
+            elif wavelength == 2:
+                table[i, 7] = w / thousand
+        else:
+            out_l[i] = p / norm
+            out_m[i] = q / norm
+            out_n[i] = r / norm
         lo0 = min(lo0, a)
         hi0 = max(hi0, a)
         lo1 = min(lo1, b)
@@ -57,6 +70,17 @@ def scan_normalise(x, y, z, l, m, n, flux, wl, out_l, out_m, out_n, stats):  # n
     stats[0], stats[1], stats[2], stats[3] = lo0, lo1, lo2, hi0
     stats[4], stats[5], stats[6], stats[7] = hi1, hi2, wlo, whi
     return True
+
+
+@nb.njit(cache=True, nogil=True)
+def scan_normalise(x, y, z, l, m, n, flux, wl, out_l, out_m, out_n, stats):  # noqa: E741  # pragma: no cover
+    """Check and renormalise a batch; False (outputs unspecified) if any ray needs the
+    NumPy path: a flux that is not finite and > 0, a non-finite position or wavelength,
+    a negative wavelength, or a direction whose float32 norm is not finite and > 0.
+
+    ``stats`` (float64, :data:`N_STATS`) receives the bounds of x, y, z and λ."""
+    no_table = np.empty((0, 8), np.float32)
+    return _scan(x, y, z, l, m, n, flux, wl, out_l, out_m, out_n, 0, no_table, stats)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -88,40 +112,5 @@ def scan_pack(x, y, z, l, m, n, flux, wl, wavelength, table, stats):  # noqa: E7
     :func:`pack_table` writes them, with the renormalised directions (``wavelength``: 0
     seven columns, 1 λ in nm, 2 λ/1000 in µm).  False (outputs unspecified) if any ray
     needs the NumPy path."""
-    inf = np.inf
-    thousand = np.float32(1000.0)
-    lo0 = lo1 = lo2 = wlo = inf
-    hi0 = hi1 = hi2 = whi = -inf
-    for i in range(flux.size):
-        f = flux[i]
-        if not (f > 0 and f < inf):
-            return False
-        a, b, c, w = x[i], y[i], z[i], wl[i]
-        if not (np.isfinite(a) and np.isfinite(b) and np.isfinite(c) and w >= 0 and w < inf):
-            return False
-        p, q, r = l[i], m[i], n[i]
-        norm = np.sqrt(p * p + q * q + r * r)
-        if not (norm > 0 and norm < inf):
-            return False
-        table[i, 0] = a
-        table[i, 1] = b
-        table[i, 2] = c
-        table[i, 3] = p / norm
-        table[i, 4] = q / norm
-        table[i, 5] = r / norm
-        table[i, 6] = f
-        if wavelength == 1:
-            table[i, 7] = w
-        elif wavelength == 2:
-            table[i, 7] = w / thousand
-        lo0 = min(lo0, a)
-        hi0 = max(hi0, a)
-        lo1 = min(lo1, b)
-        hi1 = max(hi1, b)
-        lo2 = min(lo2, c)
-        hi2 = max(hi2, c)
-        wlo = min(wlo, w)
-        whi = max(whi, w)
-    stats[0], stats[1], stats[2], stats[3] = lo0, lo1, lo2, hi0
-    stats[4], stats[5], stats[6], stats[7] = hi1, hi2, wlo, whi
-    return True
+    no_out = np.empty(0, table.dtype)
+    return _scan(x, y, z, l, m, n, flux, wl, no_out, no_out, no_out, wavelength, table, stats)

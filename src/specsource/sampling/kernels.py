@@ -14,7 +14,7 @@ import numpy as np
 from specsource.geometry import Scene, Target
 from specsource.rays import RAY_DTYPE
 
-__all__ = ["GEO_SIZE", "geometry_vector", "ray_at", "record_views"]
+__all__ = ["GEO_SIZE", "geometry_vector", "ray_at", "record_views", "store_record"]
 
 #: Length of the packed geometry vector (see :func:`geometry_vector`).
 GEO_SIZE = 37
@@ -101,3 +101,19 @@ def ray_at(geo, row, col, a, b, u1, u2):  # pragma: no cover
     cos_t = abs(geo[11] * d0 + geo[12] * d1 + geo[13] * d2)
     cos_a = abs(geo[27] * d0 + geo[28] * d1 + geo[29] * d2)
     return y0, y1, y2, d0, d1, d2, cos_t * cos_a * (geo[30] / r2)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def store_record(f32, i32, j, y0, y1, y2, d0, d1, d2, flux, wl, row, col):  # pragma: no cover
+    """Ray ``j``'s record in the views of :func:`record_views`: point, direction, flux,
+    wavelength, pixel (numba)."""
+    f32[j, 0] = y0
+    f32[j, 1] = y1
+    f32[j, 2] = y2
+    f32[j, 3] = d0
+    f32[j, 4] = d1
+    f32[j, 5] = d2
+    f32[j, 6] = flux
+    f32[j, 7] = wl
+    i32[j, 8] = row
+    i32[j, 9] = col

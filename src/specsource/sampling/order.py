@@ -36,6 +36,7 @@ __all__ = [
     "FilePermutation",
     "feistel_walk",
     "in_file_order",
+    "permute_range",
     "stratum",
 ]
 
@@ -146,8 +147,9 @@ def round_keys(seed: int, frame: int, purpose: int, dimension: int, rounds: int)
     return np.array([stream_key(base, r, purpose, dimension) for r in range(rounds)], np.uint64)
 
 
-@nb.njit(cache=True, nogil=True)
-def _permute_range(start, stop, n, bits, keys, out):  # pragma: no cover
+@nb.njit(cache=True, nogil=True, inline="always")
+def permute_range(start, stop, n, bits, keys, out):  # pragma: no cover
+    """``out[j] = π(start + j)`` for the file positions ``start:stop`` (numba)."""
     for j in range(stop - start):
         out[j] = feistel_walk(np.uint64(start + j), np.uint64(n), bits, keys, np.uint64(0))
 
@@ -182,7 +184,7 @@ class FilePermutation:
         if not 0 <= start <= stop <= self.n:
             raise ValueError(f"file positions {start}:{stop} outside 0:{self.n}")
         out = np.empty(stop - start, np.uint64)
-        _permute_range(start, stop, self.n, self.bits, self.keys, out)
+        permute_range(start, stop, self.n, self.bits, self.keys, out)
         return out
 
 

@@ -29,14 +29,14 @@ from specsource.geometry import Scene, Target
 from specsource.parallel.threads import map_ranges
 from specsource.rays import RayBatch
 from specsource.sampling.cells import CellIndex, find_cell
-from specsource.sampling.kernels import geometry_vector, ray_at, record_views
+from specsource.sampling.kernels import geometry_vector, ray_at, record_views, store_record
 from specsource.sampling.options import Rgb3Options
 from specsource.sampling.order import (
     LOCALITY_CELLS,
     FilePermutation,
-    feistel_walk,
     in_file_order,
     locality_order,
+    permute_range,
 )
 from specsource.sampling.rng import Purpose, stream_key, uniform
 
@@ -282,8 +282,7 @@ def _rgb3_range(
     # Three short loops rather than one long one: the cell look-ups of many rays are then
     # in flight at once (they miss the cache on large images), instead of one at a time.
     gen = np.empty(m, np.uint64)
-    for j in range(m):
-        gen[j] = feistel_walk(np.uint64(start + j), np.uint64(n), bits, pkeys, np.uint64(0))
+    permute_range(start, stop, n, bits, pkeys, gen)
     # On a large image, look the cells up in the order of the generation index (nearly
     # sequential memory access); the result does not depend on the order.
     order = locality_order(gen, n) if starts.size > LOCALITY_CELLS else np.arange(m)
@@ -311,16 +310,7 @@ def _rgb3_range(
         u1 = uniform(keys[2], gu)
         u2 = uniform(keys[3], gu)
         y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
-        f32[j, 0] = y0
-        f32[j, 1] = y1
-        f32[j, 2] = y2
-        f32[j, 3] = d0
-        f32[j, 4] = d1
-        f32[j, 5] = d2
-        f32[j, 6] = coef3[c] * gw
-        f32[j, 7] = wl3[ch]
-        i32[j, 8] = row
-        i32[j, 9] = col
+        store_record(f32, i32, j, y0, y1, y2, d0, d1, d2, coef3[c] * gw, wl3[ch], row, col)
 
 
 def iter_rgb3_rays(

@@ -63,14 +63,14 @@ from specsource.rays import RayBatch
 from specsource.sampling.bands import Bands, MatchReport, integrate_bands, xyz_matched_weights
 from specsource.sampling.cells import CellIndex, find_cell
 from specsource.sampling.geometric import projected_solid_angle
-from specsource.sampling.kernels import geometry_vector, ray_at, record_views
+from specsource.sampling.kernels import geometry_vector, ray_at, record_views, store_record
 from specsource.sampling.order import (
     LOCALITY_CELLS,
     STRATUM_ROUNDS,
     FilePermutation,
-    feistel_walk,
     in_file_order,
     locality_order,
+    permute_range,
     round_keys,
     stratum,
 )
@@ -467,18 +467,10 @@ def _continuous_sigmoid(
     order = locality_order(gen, np.uint64(starts[-1]))
     for i in range(gen.size):
         j = order[i]
-        g = gen[j]
         p = pix[j]
-        k = np.int64(g) - starts[p]
-        n = starts[p + 1] - starts[p]
-        row = p // nx
-        col = p - row * nx
-        a = _dim(0, g, k, n, p, jitter, strata, stratified)
-        b = _dim(1, g, k, n, p, jitter, strata, stratified)
-        u1 = _dim(2, g, k, n, p, jitter, strata, stratified)
-        u2 = _dim(3, g, k, n, p, jitter, strata, stratified)
-        uw = _dim(4, g, k, n, p, jitter, strata, stratified)
-        y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
+        n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
+            gen[j], p, starts, nx, geo, jitter, strata, stratified
+        )
         slot = p % CDF_SLOTS
         cdf = cache[slot]
         if tag[slot] != p:  # the pixel's CDF
@@ -492,7 +484,7 @@ def _continuous_sigmoid(
         wl, h, width = _invert(cdf, grid, uw)
         lam[j] = wl
         value = _sigmoid_value(coef, scale, factor, p, wl)
-        _store(f32, i32, j, y0, y1, y2, d0, d1, d2, gw * h / (width * n) * value * area, wl,
+        store_record(f32, i32, j, y0, y1, y2, d0, d1, d2, gw * h / (width * n) * value * area, wl,
                row, col)  # fmt: skip
 
 
@@ -514,30 +506,33 @@ def _invert(cdf, grid, uw):  # pragma: no cover
     return grid[lo] + frac * h, h, width
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
-def _store(f32, i32, j, y0, y1, y2, d0, d1, d2, flux, wl, row, col):  # pragma: no cover
-    """Ray ``j``'s record: point, direction, flux, wavelength, pixel."""
-    f32[j, 0] = y0
-    f32[j, 1] = y1
-    f32[j, 2] = y2
-    f32[j, 3] = d0
-    f32[j, 4] = d1
-    f32[j, 5] = d2
-    f32[j, 6] = flux
-    f32[j, 7] = wl
-    i32[j, 8] = row
-    i32[j, 9] = col
-
-
 @nb.njit(cache=True, nogil=True)
 def _locate(start, stop, n, bits, pkeys, starts, guide, bucket, gen, pix):  # pragma: no cover
     m = stop - start
-    for j in range(m):
-        gen[j] = feistel_walk(np.uint64(start + j), np.uint64(n), bits, pkeys, np.uint64(0))
+    permute_range(start, stop, n, bits, pkeys, gen)
     order = locality_order(gen, n) if starts.size > LOCALITY_CELLS else np.arange(m)
     for i in range(m):
         j = order[i]
         pix[j] = find_cell(np.int64(gen[j]), starts, guide, bucket)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _continuous_ray(g, p, starts, nx, geo, jitter, strata, stratified):  # pragma: no cover
+    """Continuous mode's ray of generation index ``g`` in pixel ``p``: its five dimensions
+    (point, aperture point, wavelength uniform ``uw``) and :func:`ray_at` of the first four.
+
+    Returns ``(n_p, row, col, uw, y0, y1, y2, d0, d1, d2, G)``."""
+    k = np.int64(g) - starts[p]
+    n = starts[p + 1] - starts[p]
+    row = p // nx
+    col = p - row * nx
+    a = _dim(0, g, k, n, p, jitter, strata, stratified)
+    b = _dim(1, g, k, n, p, jitter, strata, stratified)
+    u1 = _dim(2, g, k, n, p, jitter, strata, stratified)
+    u2 = _dim(3, g, k, n, p, jitter, strata, stratified)
+    uw = _dim(4, g, k, n, p, jitter, strata, stratified)
+    y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
+    return n, row, col, uw, y0, y1, y2, d0, d1, d2, gw
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -624,7 +619,7 @@ def _banded(
             u1 = uniform(key ^ jitter[2], g)
             u2 = uniform(key ^ jitter[3], g)
             y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
-        _store(f32, i32, j, y0, y1, y2, d0, d1, d2, flux[t, band], centres[band], row, col)
+        store_record(f32, i32, j, y0, y1, y2, d0, d1, d2, flux[t, band], centres[band], row, col)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -691,24 +686,14 @@ def _continuous(
     order = locality_order(gen, np.uint64(starts[-1]))
     for i in range(gen.size):
         j = order[i]
-        g = gen[j]
-        p = pix[j]
-        k = np.int64(g) - starts[p]
-        n = starts[p + 1] - starts[p]
-        t = trow[j]
-        row = p // nx
-        col = p - row * nx
-        a = _dim(0, g, k, n, p, jitter, strata, stratified)
-        b = _dim(1, g, k, n, p, jitter, strata, stratified)
-        u1 = _dim(2, g, k, n, p, jitter, strata, stratified)
-        u2 = _dim(3, g, k, n, p, jitter, strata, stratified)
-        uw = _dim(4, g, k, n, p, jitter, strata, stratified)
-        y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
-        wl, h, width = _invert(cdf[t], grid, uw)
+        n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
+            gen[j], pix[j], starts, nx, geo, jitter, strata, stratified
+        )
+        wl, h, width = _invert(cdf[trow[j]], grid, uw)
         lam[j] = wl
         # G/(n·q) with q = width/h; the caller multiplies by L_p(λ)·A_p and writes the flux.
         weight[j] = gw * h / (width * n)
-        _store(f32, i32, j, y0, y1, y2, d0, d1, d2, 0.0, wl, row, col)
+        store_record(f32, i32, j, y0, y1, y2, d0, d1, d2, 0.0, wl, row, col)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
