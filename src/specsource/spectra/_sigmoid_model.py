@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from specsource.spectra._base import SpectralCoefficients, check_range, trapezoid_grid
+from specsource.spectra._cache import atomic_file, cache_dir, input_key
 from specsource.spectra._kernels import jakob_lookup, sigmoid_fill, sigmoid_node_sums, sigmoid_sums
 from specsource.spectra._sigmoid import normalised_wavelength, quadratic, sigmoid
 
@@ -267,8 +268,6 @@ def _node_file(table: Jakob2019Table, grid: np.ndarray, W: np.ndarray) -> Path |
     from a file (its key names the file, not its contents)."""
     if not isinstance(table.key, str) or table.key.startswith("file:"):
         return None
-    from specsource.spectra._cache import cache_dir, input_key
-
     digest = input_key(
         {"table": table.key, "kind": table.kind, "grid": grid, "W": W, "format": _NODE_FORMAT}
     )
@@ -288,8 +287,8 @@ def _load_nodes(path: Path | None, shape: tuple[int, int]) -> np.ndarray | None:
 
 
 def _save_nodes(path: Path, vals: np.ndarray) -> None:
-    from specsource.spectra._cache import atomic_file
-
+    # A plain .npy, not _cache.save_npz: the emission slice's compressed archive reads in
+    # about 40 ms, half the computation, the .npy in 3 ms; the digest in the name is the key.
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with atomic_file(path, suffix=".npy") as tmp, open(tmp, "wb") as f:
