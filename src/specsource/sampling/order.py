@@ -38,6 +38,9 @@ __all__ = [
     "in_file_order",
     "permute_range",
     "stratum",
+    "stratum_finish",
+    "stratum_pass",
+    "stratum_setup",
 ]
 
 #: Feistel rounds of the file order.
@@ -94,9 +97,56 @@ def feistel_walk(i, n, bits, keys, tweak):  # pragma: no cover
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
+def stratum_setup(n, pixel):  # pragma: no cover
+    """The constants of the stratum permutations of a pixel's ``n ≥ 2`` samples: the low
+    half's width ``v`` and the masks of the halves for ``b = ⌈log₂ n⌉`` bits, and the
+    tweak (the pixel index above the halves' bits) (numba)."""
+    bits = np.int64(0)
+    m = n - 1
+    while m > 0:
+        bits += 1
+        m >>= 1
+    u = bits // 2
+    v = bits - u
+    mask_u = (np.uint64(1) << np.uint64(u)) - np.uint64(1)
+    mask_v = (np.uint64(1) << np.uint64(v)) - np.uint64(1)
+    return np.uint64(v), mask_u, mask_v, np.uint64(pixel) << np.uint64(32)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def stratum_pass(x, v, mask_u, mask_v, tweak, keys):  # pragma: no cover
+    """One application of the :data:`STRATUM_ROUNDS` = 4 Feistel rounds of
+    :func:`feistel_walk` (the rounds written out: the five permutations of a ray are then
+    independent straight-line code the processor overlaps) (numba)."""
+    a = x >> v
+    b = x & mask_v
+    c = a ^ (mix64((b | tweak) ^ keys[0]) & mask_u)
+    a = b
+    b = c
+    c = a ^ (mix64((b | tweak) ^ keys[1]) & mask_v)
+    a = b
+    b = c
+    c = a ^ (mix64((b | tweak) ^ keys[2]) & mask_u)
+    a = b
+    b = c
+    c = a ^ (mix64((b | tweak) ^ keys[3]) & mask_v)
+    return (b << v) | c
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def stratum_finish(x, n, v, mask_u, mask_v, tweak, keys):  # pragma: no cover
+    """Cycle walking after the first :func:`stratum_pass` ``x``: applied again while
+    ``x ≥ n`` (numba)."""
+    while x >= np.uint64(n):
+        x = stratum_pass(x, v, mask_u, mask_v, tweak, keys)
+    return np.int64(x)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
 def stratum(k, n, keys, pixel):  # pragma: no cover
     """``σ(k)``: the stratum of sample ``k`` of a pixel's ``n``, a keyed bijection of
-    ``[0, n)`` per pixel and dimension (numba).
+    ``[0, n)`` per pixel and dimension (numba): :func:`feistel_walk` with
+    :data:`STRATUM_ROUNDS` rounds and the pixel as the tweak.
 
     Parameters
     ----------
@@ -109,13 +159,9 @@ def stratum(k, n, keys, pixel):  # pragma: no cover
     """
     if n <= 1:
         return k
-    bits = np.int64(0)
-    m = n - 1
-    while m > 0:
-        bits += 1
-        m >>= 1
-    tweak = np.uint64(pixel) << np.uint64(32)
-    return np.int64(feistel_walk(np.uint64(k), np.uint64(n), bits, keys, tweak))
+    v, mask_u, mask_v, tweak = stratum_setup(n, pixel)
+    x = stratum_pass(np.uint64(k), v, mask_u, mask_v, tweak, keys)
+    return stratum_finish(x, n, v, mask_u, mask_v, tweak, keys)
 
 
 @nb.njit(cache=True, nogil=True)

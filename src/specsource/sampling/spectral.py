@@ -65,7 +65,6 @@ from specsource.sampling.cells import CellIndex, find_cell
 from specsource.sampling.geometric import projected_solid_angle
 from specsource.sampling.kernels import geometry_vector, ray_at, record_views, store_record
 from specsource.sampling.order import (
-    LOCALITY_CELLS,
     STRATUM_ROUNDS,
     FilePermutation,
     in_file_order,
@@ -73,6 +72,9 @@ from specsource.sampling.order import (
     permute_range,
     round_keys,
     stratum,
+    stratum_finish,
+    stratum_pass,
+    stratum_setup,
 )
 from specsource.sampling.rng import Purpose, hash64, mix64, stream_key, uniform, uniforms
 
@@ -342,41 +344,36 @@ class SpectralGenerator:
 
     def _rays(self, start: int, stop: int) -> RayBatch:
         m = stop - start
+        # The rays in visit order (by generation index: the rays of a pixel together), and
+        # each one's place in the range.  The kernels compute records in this order, with
+        # sequential writes, and :func:`_scatter` puts them in file order at the end.
+        pos = np.empty(m, np.int64)
         gen = np.empty(m, np.uint64)
         pix = np.empty(m, np.int64)
         c = self._cells
-        _locate(
-            start,
-            stop,
-            self.n_rays,
-            self._order.bits,
-            self._order.keys,
-            c.starts,
-            c.guide,
-            c.bucket,
-            gen,
-            pix,
-        )
-        rec, f32, i32 = record_views(m)
+        _visit(start, stop, self.n_rays, self._order.bits, self._order.keys,
+               c.starts, c.guide, c.bucket, pos, gen, pix)  # fmt: skip
+        tmp, f32, i32 = record_views(m)
         if self._sigmoid is not None:
-            return self._sigmoid_rays(gen, pix, rec, f32, i32)
+            self._sigmoid_rays(gen, pix, f32, i32)
+        else:
+            self._table_rays(gen, pix, f32, i32)
+        rec = np.empty(m, tmp.dtype)
+        _scatter(pos, i32, rec.view(np.int32).reshape(i32.shape))
+        return RayBatch.from_records(rec)
+
+    def _table_rays(
+        self, gen: np.ndarray, pix: np.ndarray, f32: np.ndarray, i32: np.ndarray
+    ) -> None:
+        """Band mode, or continuous mode with per-pixel tables: the records in visit order."""
         ta, tb, trow = self._tables_for(pix)
-        common = (
-            gen,
-            pix,
-            trow,
-            c.starts,
-            self.nx,
-            self._geo,
-            self._jitter,
-            self._strata,
-            self._stratified,
-        )
+        common = (gen, pix, trow, self._cells.starts, self.nx, self._geo, self._jitter,
+                  self._strata, self._stratified)  # fmt: skip
         if self._bands is not None:
             _banded(*common, ta, tb, self._centres, self._accept, self._retry, f32, i32)
-            return RayBatch.from_records(rec)
-        lam = np.empty(m)
-        weight = np.empty(m)
+            return
+        lam = np.empty(gen.size)
+        weight = np.empty(gen.size)
         _continuous(*common, ta, self._grid, lam, weight, f32, i32)
         # Φ = L_p(λ)/q(λ) · A_p · G/n_p: the kernel gave G/(n_p·q); L_p(λ) from the model
         # (in float64 until the end: G alone may be below float32's range).
@@ -388,11 +385,10 @@ class SpectralGenerator:
             flux *= K_M * cmfs_at(lam)[:, 1]
         f32[:, 6] = flux
         f32[:, 7] = lam
-        return RayBatch.from_records(rec)
 
     def _sigmoid_rays(
-        self, gen: np.ndarray, pix: np.ndarray, rec: np.ndarray, f32: np.ndarray, i32: np.ndarray
-    ) -> RayBatch:
+        self, gen: np.ndarray, pix: np.ndarray, f32: np.ndarray, i32: np.ndarray
+    ) -> None:
         """Continuous mode for sigmoid spectra: no tables, every ray on its own."""
         assert self._sigmoid is not None
         coef, scale, factor = self._sigmoid
@@ -407,7 +403,6 @@ class SpectralGenerator:
 
             f32[:, 6] = f32[:, 6] * (K_M * cmfs_at(lam)[:, 1])
         f32[:, 7] = lam
-        return RayBatch.from_records(rec)
 
 
 def _sigmoid_inputs(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -447,6 +442,19 @@ def _sigmoid_value(coef, scale, factor, p, lam):  # pragma: no cover
     return scale[p] * s * _factor_at(factor, lam)
 
 
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _sigmoid_nodes(c0, c1, c2, sc, tn, fn, val):  # pragma: no cover
+    """``val[c] = sc · S(x) · fn[c]``, ``x = (c0·t + c1)·t + c2`` at ``t = tn[c]``: a sigmoid
+    spectrum at the CDF's nodes, as :func:`_sigmoid_value` computes it.
+
+    NumPy's error model: the one divisor, ``√(1 + x²) ≥ 1``, is never 0, and without the
+    zero-division check LLVM vectorises the loop (4–5 × faster, the same bits)."""
+    for c in range(tn.size):
+        t = tn[c]
+        x = (c0 * t + c1) * t + c2
+        val[c] = sc * (0.5 + 0.5 * x / np.sqrt(1.0 + x * x)) * fn[c]
+
+
 @nb.njit(cache=True, nogil=True)
 def _continuous_sigmoid(
     gen, pix, starts, nx, geo, jitter, strata, stratified, coef, scale, factor, grid, floor,
@@ -464,9 +472,7 @@ def _continuous_sigmoid(
     fn = np.empty(m)
     for c in range(m):
         fn[c] = _factor_at(factor, grid[c])
-    order = locality_order(gen, np.uint64(starts[-1]))
-    for i in range(gen.size):
-        j = order[i]
+    for j in range(gen.size):
         p = pix[j]
         n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
             gen[j], p, starts, nx, geo, jitter, strata, stratified
@@ -475,11 +481,8 @@ def _continuous_sigmoid(
         cdf = cache[slot]
         if tag[slot] != p:  # the pixel's CDF
             tag[slot] = p
-            c0, c1, c2, sc = np.float64(coef[p, 0]), coef[p, 1], coef[p, 2], scale[p]
-            for c in range(m):
-                t = tn[c]
-                x = (c0 * t + c1) * t + c2
-                val[c] = sc * (0.5 + 0.5 * x / np.sqrt(1.0 + x * x)) * fn[c]
+            _sigmoid_nodes(np.float64(coef[p, 0]), np.float64(coef[p, 1]),
+                           np.float64(coef[p, 2]), np.float64(scale[p]), tn, fn, val)  # fmt: skip
             _cdf_of(val, grid, floor, cdf)
         wl, h, width = _invert(cdf, grid, uw)
         lam[j] = wl
@@ -492,14 +495,14 @@ def _continuous_sigmoid(
 def _invert(cdf, grid, uw):  # pragma: no cover
     """The wavelength where the piecewise-linear ``cdf`` (on ``grid``, 0 to 1) reaches
     ``uw``, and its cell's width ``h`` and mass ``width`` (the density there is width/h)."""
+    # The largest lo ≤ size − 2 with cdf[lo] ≤ uw (cdf[0] = 0 ≤ uw; cdf non-decreasing),
+    # halving a fixed number of times: no branch to mispredict.
     lo = 0
-    hi = grid.size - 2
-    while lo < hi:
-        mid = (lo + hi + 1) >> 1
-        if cdf[mid] <= uw:
-            lo = mid
-        else:
-            hi = mid - 1
+    size = grid.size - 1
+    while size > 1:
+        half = size >> 1
+        lo = lo + half if cdf[lo + half] <= uw else lo
+        size -= half
     width = cdf[lo + 1] - cdf[lo]
     h = grid[lo + 1] - grid[lo]
     frac = min(max((uw - cdf[lo]) / width, 0.0), 1.0)
@@ -507,13 +510,30 @@ def _invert(cdf, grid, uw):  # pragma: no cover
 
 
 @nb.njit(cache=True, nogil=True)
-def _locate(start, stop, n, bits, pkeys, starts, guide, bucket, gen, pix):  # pragma: no cover
+def _visit(start, stop, n, bits, pkeys, starts, guide, bucket, pos, gen, pix):  # pragma: no cover
+    """The rays of file positions ``start:stop`` in visit order (:func:`locality_order`:
+    by generation index, so the rays of a pixel come together and its look-ups are nearly
+    sequential): ray ``i`` is file position ``start + pos[i]``, generation index ``gen[i]``,
+    in pixel ``pix[i]``.  Only the order of the work depends on it, never a result."""
     m = stop - start
-    permute_range(start, stop, n, bits, pkeys, gen)
-    order = locality_order(gen, n) if starts.size > LOCALITY_CELLS else np.arange(m)
+    g = np.empty(m, np.uint64)
+    permute_range(start, stop, n, bits, pkeys, g)
+    order = locality_order(g, n)
     for i in range(m):
         j = order[i]
-        pix[j] = find_cell(np.int64(gen[j]), starts, guide, bucket)
+        pos[i] = j
+        gen[i] = g[j]
+        pix[i] = find_cell(np.int64(g[j]), starts, guide, bucket)
+
+
+@nb.njit(cache=True, nogil=True)
+def _scatter(pos, src, dst):  # pragma: no cover
+    """``dst[pos[i]] = src[i]``, rows of int32 words (records from visit to file order)."""
+    w = src.shape[1]
+    for i in range(pos.size):
+        j = pos[i]
+        for c in range(w):
+            dst[j, c] = src[i, c]
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -526,22 +546,39 @@ def _continuous_ray(g, p, starts, nx, geo, jitter, strata, stratified):  # pragm
     n = starts[p + 1] - starts[p]
     row = p // nx
     col = p - row * nx
-    a = _dim(0, g, k, n, p, jitter, strata, stratified)
-    b = _dim(1, g, k, n, p, jitter, strata, stratified)
-    u1 = _dim(2, g, k, n, p, jitter, strata, stratified)
-    u2 = _dim(3, g, k, n, p, jitter, strata, stratified)
-    uw = _dim(4, g, k, n, p, jitter, strata, stratified)
+    a, b, u1, u2, uw = _dims(g, k, n, p, jitter, strata, stratified, True)
     y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
     return n, row, col, uw, y0, y1, y2, d0, d1, d2, gw
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _dim(d, g, k, n, p, jitter, strata, stratified):  # pragma: no cover
-    """Dimension ``d`` of ray ``k`` of ``n`` in pixel ``p``: ``(σ_d(k) + ξ)/n`` or ``ξ``."""
-    xi = uniform(jitter[d], g)
-    if stratified:
-        return (stratum(k, n, strata[d], p) + xi) / n
-    return xi
+def _dims(g, k, n, p, jitter, strata, stratified, five):  # pragma: no cover
+    """Dimensions 0–3 (and 4 if ``five``, else 0) of ray ``k`` of ``n`` in pixel ``p``:
+    ``(σ_d(k) + ξ_d)/n`` or ``ξ_d``.  The permutations' first passes are independent
+    straight-line code (:func:`~specsource.sampling.order.stratum_pass`), which the
+    processor overlaps; cycle walking follows."""
+    xa = uniform(jitter[0], g)
+    xb = uniform(jitter[1], g)
+    x1 = uniform(jitter[2], g)
+    x2 = uniform(jitter[3], g)
+    xw = uniform(jitter[4], g) if five else 0.0
+    if not stratified:
+        return xa, xb, x1, x2, xw
+    if n <= 1:
+        return (k + xa) / n, (k + xb) / n, (k + x1) / n, (k + x2) / n, (k + xw) / n
+    v, mu, mv, tw = stratum_setup(n, p)
+    kk = np.uint64(k)
+    s0 = stratum_pass(kk, v, mu, mv, tw, strata[0])
+    s1 = stratum_pass(kk, v, mu, mv, tw, strata[1])
+    s2 = stratum_pass(kk, v, mu, mv, tw, strata[2])
+    s3 = stratum_pass(kk, v, mu, mv, tw, strata[3])
+    s4 = stratum_pass(kk, v, mu, mv, tw, strata[4]) if five else kk
+    s0 = stratum_finish(s0, n, v, mu, mv, tw, strata[0])
+    s1 = stratum_finish(s1, n, v, mu, mv, tw, strata[1])
+    s2 = stratum_finish(s2, n, v, mu, mv, tw, strata[2])
+    s3 = stratum_finish(s3, n, v, mu, mv, tw, strata[3])
+    s4 = stratum_finish(s4, n, v, mu, mv, tw, strata[4]) if five else k
+    return (s0 + xa) / n, (s1 + xb) / n, (s2 + x1) / n, (s3 + x2) / n, (s4 + xw) / n
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -584,10 +621,7 @@ def _banded(
     i32,
 ):  # pragma: no cover
     nb_ = centres.size
-    # Rays of one pixel together: its table row stays in cache (results do not change).
-    order = locality_order(gen, np.uint64(starts[-1]))
-    for i in range(gen.size):
-        j = order[i]
+    for j in range(gen.size):
         g = gen[j]
         p = pix[j]
         k = np.int64(g) - starts[p]
@@ -599,10 +633,7 @@ def _banded(
         row = p // nx
         col = p - row * nx
         # Try 0: the stratified point; then counter-keyed fresh uniforms until accepted.
-        a = _dim(0, g, k, n, p, jitter, strata, stratified)
-        b = _dim(1, g, k, n, p, jitter, strata, stratified)
-        u1 = _dim(2, g, k, n, p, jitter, strata, stratified)
-        u2 = _dim(3, g, k, n, p, jitter, strata, stratified)
+        a, b, u1, u2, _ = _dims(g, k, n, p, jitter, strata, stratified, False)
         bound = _g_bound(geo, row, col)
         y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
         tries = 0
@@ -682,10 +713,7 @@ def _corrected_flux(
 def _continuous(
     gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cdf, grid, lam, weight, f32, i32
 ):  # pragma: no cover
-    # Rays of one pixel together: its table row stays in cache (results do not change).
-    order = locality_order(gen, np.uint64(starts[-1]))
-    for i in range(gen.size):
-        j = order[i]
+    for j in range(gen.size):
         n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
             gen[j], pix[j], starts, nx, geo, jitter, strata, stratified
         )
