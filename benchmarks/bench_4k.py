@@ -45,7 +45,9 @@ REPO = Path(__file__).resolve().parents[1]
 #: Aims of the issue ("Real image sizes"): dry-run ÷ floor, and peak memory at any ray count.
 AIM_RATIO, GOAL_RATIO, AIM_PEAK_MB = 4.0, 2.0, 1536.0
 
-STAGES = ("decode", "linearise", "region", "upsample", "allocate", "generate", "write")
+STAGES = (
+    "decode", "linearise", "region", "upsample", "allocate", "coefficients", "generate", "write",
+)  # fmt: skip
 
 
 def make_frame(path: Path, width: int, height: int, seed: int = 0) -> Path:

@@ -1,6 +1,6 @@
 """How long the rest of a conversion will take: per-ray and per-pixel costs, by mode and format.
 
-:meth:`specsource.job.Job.estimate` adds two parts:
+:meth:`specsource.job.Job.estimate` adds these parts:
 
 * the planning stages already run (decode, linearise, crop/downsample, upsample, allocate):
   measured, from :attr:`Job.timings <specsource.job.Job.timings>`;
@@ -12,7 +12,9 @@
   where ``kind`` is ``rgb3``, ``continuous`` or ``bands`` and ``pixels`` the lit pixels of
   the region converted (``min(pixels, rays)``: at most that many get a ray).  Band mode's
   per-pixel term is the colour correction of each pixel's band weights; rgb3's, the cache
-  misses of its per-ray look-ups on a large image.
+  misses of its per-ray look-ups on a large image;
+* a jakob2019 model's deferred coefficient lookup (the ``coefficients`` stage, run when
+  the first rays are drawn): ``pixels · LOOKUP_S`` (:func:`lookup_seconds`).
 
 The constants below were measured by ``benchmarks/bench_4k.py`` and
 ``benchmarks/bench_convert.py`` on the reference machine of ``docs/performance.md`` (a
@@ -38,11 +40,13 @@ __all__ = [
     "FIXED_S",
     "GENERATE_S",
     "LEARN_MIN_RAYS",
+    "LOOKUP_S",
     "PIXEL_S",
     "WRITE_S",
     "Costs",
     "learn",
     "load_costs",
+    "lookup_seconds",
     "remaining_seconds",
 ]
 
@@ -64,6 +68,10 @@ WRITE_S: dict[str, float] = {
 #: Seconds any write takes, by kind of job (sidecar, writer start-up, the generator's
 #: threads and, in band mode, its tables).
 FIXED_S: dict[str, float] = {"rgb3": 0.05, "continuous": 0.1, "bands": 0.15}
+
+#: Seconds per pixel of a deferred jakob2019 coefficient lookup (the ``coefficients`` stage,
+#: run when rays are first drawn: a plan needs only the per-pixel integrals).
+LOOKUP_S = 0.03e-6
 
 #: Conversions with fewer rays teach :func:`learn` nothing (fixed costs would dominate).
 LEARN_MIN_RAYS = 1_000_000
@@ -138,6 +146,12 @@ def remaining_seconds(
     c = load_costs() if costs is None else costs
     per_ray = c.generate.get(kind, GENERATE_S["bands"]) + c.write.get(fmt, WRITE_S["tracepro"])
     return _fixed(kind, n_rays, n_pixels) + n_rays * per_ray
+
+
+def lookup_seconds(n_pixels: int) -> float:
+    """Seconds the deferred coefficient lookup of ``n_pixels`` pixels will take
+    (:data:`LOOKUP_S` each; 0 for none)."""
+    return max(0, int(n_pixels)) * LOOKUP_S
 
 
 def _fixed(kind: str, n_rays: int, n_pixels: int) -> float:

@@ -648,7 +648,7 @@ class Job:
             Its time is the planning stages' measured time plus generation and writing
             modelled by :func:`specsource.costs.remaining_seconds`.
         """
-        from specsource.costs import remaining_seconds
+        from specsource.costs import lookup_seconds, remaining_seconds
         from specsource.formats import bytes_per_ray
 
         fmt = format or self.config.format or "npy"
@@ -665,11 +665,17 @@ class Job:
             estimated_bytes=nbytes,
             notes=self.notes,
             planning_seconds=sum(self.timings.get(k, 0.0) for k in PLANNING_STAGES),
-            remaining_seconds=remaining_seconds(self.kind, fmt, n, self.lit_pixels),
+            remaining_seconds=remaining_seconds(self.kind, fmt, n, self.lit_pixels)
+            + lookup_seconds(self._pending_pixels()),
             disk_bytes=nbytes,  # the generator needs no temporary files (partition-free order)
             free_bytes=free,
             directory=directory,
         )
+
+    def _pending_pixels(self) -> int:
+        """Pixels whose coefficients are still to be looked up (0 when none are deferred)."""
+        model: Any = self.model.model if self.model is not None else None
+        return len(model) if getattr(model, "pending", False) else 0
 
     # -- rays -------------------------------------------------------------------------------
 
@@ -680,6 +686,8 @@ class Job:
         if self.spectral:
             from specsource.sampling.spectral import SpectralGenerator
 
+            self._resolve_coefficients()
+
             return SpectralGenerator(
                 self.allocation, region.scene, cfg.target, seed=self.seed, frame=self.frame
             )
@@ -688,6 +696,14 @@ class Job:
         return Rgb3Generator(
             self.allocation, region.scene, cfg.target, cfg.rgb3, seed=self.seed, frame=self.frame
         )
+
+    def _resolve_coefficients(self) -> None:
+        """Run the model's deferred coefficient lookup (jakob2019: a plan needs only its
+        integrals), timed as the ``coefficients`` stage."""
+        model: Any = self.model.model if self.model is not None else None
+        if getattr(model, "pending", False):
+            with self._stage("coefficients"):
+                model.resolve()
 
     def _generated(self, start: int, stop: int) -> RayBatch:
         """File positions ``start:stop``, generated on their own (DESIGN.md §7)."""
@@ -854,7 +870,12 @@ class Job:
             for batch in rays:
                 writer.write(batch)
                 step(len(batch))
-        self.timings["write"] = time.perf_counter() - t_write - self.timings.get("generate", 0.0)
+        self.timings["write"] = (
+            time.perf_counter()
+            - t_write
+            - self.timings.get("generate", 0.0)
+            - self.timings.get("coefficients", 0.0)
+        )
         self._post_notes.extend(dropped)
         summary = writer.summary
         sidecar = summary.sidecar

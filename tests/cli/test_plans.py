@@ -44,6 +44,10 @@ def test_the_stage_hook_sees_each_stage_start_and_end_in_order(
     assert events == planning
     job.write(tmp_path / "a.sdf")
     writing = events[len(planning) :]
+    if "upsample" in {s for s, _, _ in planning}:
+        # jakob2019's coefficients, deferred by the plan, are looked up before the rays
+        assert writing[:2] == [("coefficients", 0, 1), ("coefficients", 1, 1)]
+        writing = writing[2:]
     assert writing and {s for s, _, _ in writing} == {"write"}
     assert all(total == 2 * job.n_rays for _, _, total in writing)
     done = [d for _, d, _ in writing]

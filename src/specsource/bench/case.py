@@ -68,7 +68,8 @@ def staged_run(
         "upsample_s": t.get("linearise", 0.0)
         + t["region"]
         + t.get("upsample", 0.0)
-        + t["allocate"],
+        + t["allocate"]
+        + t.get("coefficients", 0.0),
         "generate_s": t["generate"],
         "write_s": t["write"],
     }

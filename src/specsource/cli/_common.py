@@ -17,6 +17,7 @@ STAGE_LABELS = {
     "region": "cropping",
     "upsample": "upsampling spectra",
     "allocate": "allocating rays",
+    "coefficients": "looking up spectral coefficients",
     "write": "generating and writing rays",
 }
 

@@ -10,6 +10,8 @@ pair of tables (duck-typed :class:`~specsource.spectra.jakob2019.Jakob2019Table`
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,6 +57,11 @@ class SigmoidCoefficients(SpectralCoefficients):
         coefficients): the integrals are computed from the coefficients.
     tables : tuple
         ``(slice_table, cube_table)`` of the lookup (either may be ``None``).
+    lookup : callable or None
+        If given, ``coefficients`` and ``scale`` are placeholders and this computes them
+        (``() -> (coefficients, scale)``) the first time either is read: the per-pixel
+        integrals of a plan need only ``source`` and the tables, so a dry run never pays
+        for the coefficients.  :attr:`pending` says whether it has run.
     """
 
     coefficients: np.ndarray = field(repr=False, kw_only=True)
@@ -63,11 +70,58 @@ class SigmoidCoefficients(SpectralCoefficients):
     tables: tuple[Jakob2019Table | None, Jakob2019Table | None] = field(
         default=(None, None), repr=False, kw_only=True
     )
+    lookup: Callable[[], tuple[np.ndarray, np.ndarray]] | None = field(
+        default=None, repr=False, kw_only=True
+    )
+
+    def __post_init__(self) -> None:
+        if self.lookup is not None:
+            # Not in the instance: __getattr__ runs the lookup on the first read.
+            object.__delattr__(self, "coefficients")
+            object.__delattr__(self, "scale")
+            object.__setattr__(self, "_lookup_lock", threading.Lock())
+
+    def __getattr__(self, name: str) -> Any:
+        # Only reached for attributes the instance lacks: the deferred arrays.
+        if name in ("coefficients", "scale") and self.__dict__.get("lookup") is not None:
+            self.resolve()
+            return self.__dict__[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    @property
+    def pending(self) -> bool:
+        """Whether the deferred coefficient lookup has still to run."""
+        return "coefficients" not in self.__dict__
+
+    def resolve(self) -> None:
+        """Run the deferred coefficient lookup now (once; any thread may call it)."""
+        if not self.pending:
+            return
+        with self.__dict__["_lookup_lock"]:
+            if self.pending:
+                lookup = self.__dict__["lookup"]
+                coefficients, scale = lookup()
+                object.__setattr__(self, "scale", scale)
+                object.__setattr__(self, "coefficients", coefficients)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # A pickled model (a Dask worker's copy) carries its coefficients, not the lookup.
+        self.resolve()
+        state = dict(self.__dict__)
+        state.pop("_lookup_lock", None)
+        state["lookup"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
 
     @property
     def nbytes(self) -> int:
-        """Memory held (bytes), the lookup's RGB included (tables excluded)."""
+        """Memory held (bytes), the lookup's RGB included (tables excluded); a deferred
+        lookup's arrays are counted as if it had run."""
         extra = 0 if self.source is None else int(self.source.nbytes)
+        if self.pending:
+            return 4 * len(self) * np.dtype(self.dtype).itemsize + extra
         return int(self.coefficients.nbytes + self.scale.nbytes) + extra
 
     def _prepare(self, wavelengths_nm: np.ndarray, factor: np.ndarray | None) -> Any:
@@ -176,7 +230,8 @@ class SigmoidCoefficients(SpectralCoefficients):
         f = self._factor(grid)
         rs = float(self.radiance_scale)
         base = w if f is None else w * (f / rs)  # per-node tables without the radiance scale
-        out = self._integrals(grid, base, ("radiance", lo, hi), idx)[:, 0] * rs
+        out = self._integrals(grid, base, ("radiance", lo, hi), idx)[:, 0]
+        out *= rs  # in place: a 4K frame's 66 MB are not copied
         return out.reshape(shape)
 
     def xyz(self, index: npt.ArrayLike | slice | None = None) -> np.ndarray:

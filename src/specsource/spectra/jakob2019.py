@@ -53,6 +53,7 @@ import struct
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -792,17 +793,8 @@ def upsample_jakob2019(
             raise OptionError(
                 "refine_step_nm", f"{refine_step_nm!r}; expected 1 or a divisor of 420 nm"
             ) from None
-    coeffs, scale = _coefficients(req, slice_table, cube_table, model, int(refine))
     if check_gamut is None:
         check_gamut = cs != "sRGB"
-    report = _report(
-        req,
-        coeffs,
-        scale,
-        bool(check_gamut),
-        float(delta_E_threshold),
-        [t for t in (slice_table, cube_table) if t is not None],
-    )
     source = None
     if not refine:
         # the integrals re-run the lookup on this RGB: keep the request's array where it is
@@ -811,14 +803,53 @@ def upsample_jakob2019(
         source = req.rgb
         if np.may_share_memory(source, given) and source.flags.writeable:
             source = source.astype(np.float32)
+    tables = (slice_table, cube_table)
+    if source is not None and source is req.rgb and not check_gamut:
+        # Nothing reads the coefficients before rays are drawn (the integrals come from
+        # the same RGB and the tables): look them up then, on the same array.
+        report = _report(
+            req, _NO_ARRAY, _NO_ARRAY, False, float(delta_E_threshold),
+            [t for t in tables if t is not None],
+        )  # fmt: skip
+        return SigmoidCoefficients.from_request(
+            req,
+            report,
+            coefficients=_NO_ARRAY,
+            scale=_NO_ARRAY,
+            source=source,
+            tables=tables,
+            lookup=partial(_deferred_coefficients, req, slice_table, cube_table),
+        )
+    coeffs, scale = _coefficients(req, slice_table, cube_table, model, int(refine))
+    report = _report(
+        req,
+        coeffs,
+        scale,
+        bool(check_gamut),
+        float(delta_E_threshold),
+        [t for t in tables if t is not None],
+    )
     return SigmoidCoefficients.from_request(
         req,
         report,
         coefficients=coeffs.astype(req.dtype, copy=False),
         scale=scale.astype(req.dtype, copy=False),
         source=source,
-        tables=(slice_table, cube_table),
+        tables=tables,
     )
+
+
+#: The placeholder of a deferred lookup's arrays (never read).
+_NO_ARRAY = np.zeros(0)
+
+
+def _deferred_coefficients(
+    req: Request, slice_table: Jakob2019Table | None, cube_table: Jakob2019Table | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The coefficients and scales of an unrefined request, in its dtype (the deferred
+    lookup of :class:`SigmoidCoefficients`)."""
+    coeffs, scale = _coefficients(req, slice_table, cube_table, None, 0)
+    return coeffs.astype(req.dtype, copy=False), scale.astype(req.dtype, copy=False)
 
 
 #: The registry entry of :func:`upsample_jakob2019`.
