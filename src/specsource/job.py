@@ -262,8 +262,10 @@ class Job:
         The job seed (drawn when the config has none).
     timings : dict of str to float
         Seconds per stage computed so far: ``decode``, ``linearise``, ``region``,
-        ``upsample``, ``allocate``, and after :meth:`write` ``generate`` and ``write``
-        (a stage's time includes its first-use imports: it is what the user waits for).
+        ``upsample``, ``allocate``, and after :meth:`write` ``coefficients`` (jakob2019's
+        deferred coefficient lookup, when the rays are first drawn), ``generate`` and
+        ``write`` (a stage's time includes its first-use imports: it is what the user
+        waits for).
     """
 
     def __init__(
