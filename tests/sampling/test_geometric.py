@@ -14,6 +14,8 @@ from specsource.geometry import Scene, Target
 from specsource.sampling.geometric import (
     pixel_power,
     pixel_projected_solid_angle,
+    pixel_solid_angles,
+    power_from_solid_angles,
     projected_solid_angle,
     ray_geometry,
 )
@@ -237,3 +239,26 @@ def test_results_do_not_depend_on_the_threads(monkeypatch):
     many = pixel_projected_solid_angle(SCENE, target, nx, ny, pixels)
     monkeypatch.setenv("SPECSOURCE_THREADS", "1")
     np.testing.assert_array_equal(pixel_projected_solid_angle(SCENE, target, nx, ny, pixels), many)
+
+
+@pytest.mark.parametrize("target", TILTED + AXIS_ALIGNED)
+def test_every_pixels_solid_angle_at_once_is_pixel_power_s_bit_for_bit(target):
+    """The whole image's F_p (what a job computes beside the linearising) and the power
+    from it equal pixel_power's, to the last bit, whatever the threads."""
+    nx, ny = 300, 170  # several blocks
+    every = np.arange(nx * ny, dtype=np.int32)
+    f = pixel_solid_angles(SCENE, target, nx, ny)
+    np.testing.assert_array_equal(f, pixel_projected_solid_angle(SCENE, target, nx, ny, every))
+    np.testing.assert_array_equal(pixel_solid_angles(SCENE, target, nx, ny, workers=1), f)
+    rng = np.random.default_rng(8)
+    lit = np.sort(rng.permutation(nx * ny)[:9000]).astype(np.int32)
+    radiance = rng.lognormal(0.0, 3.0, lit.size)
+    want = np.full(nx * ny, -1.0)
+    pixel_power(SCENE, target, nx, ny, lit, radiance, 0.37, want)
+    got = np.full(nx * ny, -1.0)
+    power_from_solid_angles(f, lit, radiance, 0.37, got)
+    np.testing.assert_array_equal(got, want)
+    with pytest.raises(ValueError, match="radiances"):
+        power_from_solid_angles(f, lit, radiance[:-1], 0.37, got)
+    with pytest.raises(ValueError, match="solid angles"):
+        power_from_solid_angles(f, lit, radiance, 0.37, np.zeros(nx * ny + 1))
