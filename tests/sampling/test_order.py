@@ -83,3 +83,50 @@ def test_cell_index_finds_every_ray_s_cell():
     index = CellIndex.of(counts)
     g = np.arange(index.n)
     np.testing.assert_array_equal(index.cell_of(g), np.repeat(np.arange(counts.size), counts))
+
+
+@pytest.mark.slow  # compiles two test kernels (about 10 s); the goldens hold the bytes meanwhile
+def test_the_written_out_stratum_rounds_are_the_feistel_walk_and_the_five_dims_its_calls():
+    """``stratum`` (four rounds written out, then cycle walking) is ``feistel_walk`` with the
+    pixel as the tweak, and the spectral kernels' five interleaved dimensions are five
+    ``stratum`` calls: ``(σ_d(k) + ξ_d)/n``."""
+    import numba as nb
+
+    from specsource.sampling.order import STRATUM_ROUNDS, feistel_walk, round_keys, stratum
+    from specsource.sampling.rng import uniform
+    from specsource.sampling.spectral import _dims
+
+    @nb.njit
+    def both(n, keys, pixel, out):
+        bits = 0
+        m = n - 1
+        while m > 0:
+            bits += 1
+            m >>= 1
+        for k in range(n):
+            out[k, 0] = stratum(k, n, keys, pixel)
+            out[k, 1] = feistel_walk(
+                np.uint64(k), np.uint64(n), bits, keys, np.uint64(pixel) << np.uint64(32)
+            )
+
+    @nb.njit
+    def dims(g, k, n, p, jitter, strata, out):
+        out[0, :] = _dims(g, k, n, p, jitter, strata, True, True)
+        for d in range(5):
+            out[1, d] = (stratum(k, n, strata[d], p) + uniform(jitter[d], g)) / n
+        a, b, u1, u2, _ = _dims(g, k, n, p, jitter, strata, True, False)
+        out[2, 0], out[2, 1], out[2, 2], out[2, 3] = a, b, u1, u2
+
+    strata = np.stack([round_keys(9, 0, 4, d, STRATUM_ROUNDS) for d in range(5)])
+    jitter = np.array([stream_key(9, 0, 0, d) for d in range(5)], np.uint64)
+    for n in (2, 3, 5, 64, 150, 1000, 4099):
+        for pixel in (0, 7, 123_456):
+            out = np.empty((n, 2), np.int64)
+            both(n, strata[1], pixel, out)
+            np.testing.assert_array_equal(out[:, 0], out[:, 1])
+            assert sorted(out[:, 0].tolist()) == list(range(n))
+            for k in (0, n // 3, n - 1):
+                got = np.empty((3, 5))
+                dims(np.uint64(10 * k + 3), k, n, pixel, jitter, strata, got)
+                np.testing.assert_array_equal(got[0], got[1])
+                np.testing.assert_array_equal(got[2, :4], got[1, :4])
