@@ -141,3 +141,66 @@ def test_band_integrals_match_the_matrix_product():
         integrate_bands(v32, mat), np.maximum(v32.astype(np.float64), 0) @ mat.T, rtol=1e-12
     )
     assert integrate_bands(values[:0], mat).shape == (0, 31)
+
+
+@pytest.mark.parametrize("n", [8, 31])
+def test_pixels_their_few_bands_cannot_match_keep_their_powers_without_the_pseudo_inverse(n):
+    """unreachable_as_given: a pixel with one or two bands of power whose XYZ lies far off
+    their span gets its powers back (the pseudo-inverse's weights leave it unmatched too);
+    pixels those bands can match, and every pixel with more bands, are solved as before."""
+    power, xyz, cmf = smooth_inputs(n, 600, seed=5)
+    rng = np.random.default_rng(6)
+    sparse = np.zeros_like(power)
+    for q in range(power.shape[0]):  # one or two bands with power, as one or two rays give
+        k = rng.integers(1, 3)
+        sel = rng.choice(n, size=k, replace=False)
+        sparse[q, sel] = power[q, sel]
+    # pixels 0–9: an XYZ their two bands reach exactly (positive combinations)
+    for q in range(10):
+        b1, b2 = rng.choice(n, size=2, replace=False)
+        sparse[q] = 0.0
+        sparse[q, [b1, b2]] = [1.0, 2.0]
+        xyz[q] = 1.3 * cmf[b1] + 1.7 * cmf[b2]
+    fast, fast_report = xyz_matched_weights(sparse, xyz, cmf, unreachable_as_given=True)
+    slow, slow_report = xyz_matched_weights(sparse, xyz, cmf)
+    err = np.abs(slow @ cmf - xyz).max(axis=1) / xyz[:, 1]
+    kept = np.all(fast == sparse, axis=1) & ~np.all(slow == sparse, axis=1)
+    assert kept[10:].mean() > 0.9  # nearly all the sparse pixels skip the pseudo-inverse
+    assert not kept[:10].any()  # reachable ones are solved
+    assert np.all(err[kept] > 1e-6)  # and those kept were unmatched by it too
+    np.testing.assert_array_equal(fast[~kept], slow[~kept])
+    assert fast_report.unmatched == slow_report.unmatched
+
+
+def test_a_sparse_band_plan_gives_the_same_tables_with_and_without_the_shortcut(
+    monkeypatch, tmp_path
+):
+    """About one ray per pixel (a large frame's case): counts, fluxes, the inexact pixels and
+    the report of the band tables are those of the pseudo-inverse path, bit for bit."""
+    import OpenImageIO as oiio
+
+    import specsource
+    import specsource.sampling.spectral as spectral
+
+    rng = np.random.default_rng(9)
+    img = tmp_path / "noise.exr"
+    out = oiio.ImageOutput.create(str(img))
+    assert out.open(str(img), oiio.ImageSpec(80, 60, 3, "float"))
+    out.write_image(rng.uniform(0.0, 4.0, (60, 80, 3)).astype(np.float32))
+    out.close()
+    job = specsource.plan(img, rays=6000, bands=31, seed=4)
+    gen = job._generator
+    pixels = np.flatnonzero(job.allocation.counts.reshape(-1) > 0)
+    fast = gen._build(pixels)
+    fast_inexact, fast_err = gen._inexact.copy(), gen._max_err
+    real = spectral.xyz_matched_weights
+    monkeypatch.setattr(
+        spectral,
+        "xyz_matched_weights",
+        lambda *a, unreachable_as_given=False, **k: real(*a, **k),
+    )
+    slow = gen._build(pixels)
+    for a, b in zip(fast, slow, strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(gen._inexact, fast_inexact)
+    assert gen._max_err == fast_err and fast_inexact.sum() > 0

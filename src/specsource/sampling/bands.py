@@ -34,6 +34,10 @@ __all__ = ["Bands", "MatchReport", "integrate_bands", "uniform_bands", "xyz_matc
 #: Compiled solve: a pixel whose Jacobi-scaled system has a Cholesky pivot below this (near
 #: singular, e.g. fewer active bands than constraints) takes the pseudo-inverse path.
 PIVOT_TOL = 1e-8
+#: :func:`xyz_matched_weights` with ``unreachable_as_given``: a pixel this far (× Y) from
+#: the span of its bands' colour matching functions cannot be matched by any weights (the
+#: match needs 1e-6; the margin leaves rounding no say).
+UNREACHABLE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -115,6 +119,7 @@ def xyz_matched_weights(
     *,
     max_passes: int = 4,
     preserve_power: bool = True,
+    unreachable_as_given: bool = False,
 ) -> tuple[np.ndarray, MatchReport]:
     """Correct band powers so that each pixel's rays have exactly its XYZ.
 
@@ -131,6 +136,14 @@ def xyz_matched_weights(
     preserve_power
         Also keep each pixel's total power ``Σ_b w_b = Σ_b P_b`` (a fourth
         constraint; needs at least four bands).
+    unreachable_as_given
+        A pixel whose XYZ lies provably out of reach of its one or two bands with power —
+        farther than :data:`UNREACHABLE` × Y from every combination of their colour
+        matching functions, so that no weights can match it — gets its ``band_power``
+        back as weights, without the pseudo-inverse of its singular system (a caller that
+        keeps such a pixel's powers anyway, as the band generator does, gets the same
+        result at a fraction of the cost).  The report then counts it unmatched, with the
+        error of those powers.
 
     Returns
     -------
@@ -149,7 +162,10 @@ def xyz_matched_weights(
     w = np.empty_like(p)
     fallback = np.zeros(p.shape[0], np.bool_)
     if p.shape[0]:
-        _match_rows(p, np.ascontiguousarray(xyz4), np.ascontiguousarray(a), max_passes, w, fallback)
+        _match_rows(
+            p, np.ascontiguousarray(xyz4), np.ascontiguousarray(a), max_passes,
+            unreachable_as_given, w, fallback,
+        )  # fmt: skip
     if fallback.any():
         # Singular or ill-conditioned systems: the exact pseudo-inverse (rows are independent).
         w[fallback] = _weights_pinv(p[fallback], xyz[fallback], cmf_at_centres, max_passes,
@@ -191,12 +207,62 @@ def _weights_pinv(
     return np.maximum(w, 0.0)
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def _out_of_reach(p, xyz, a, q):  # pragma: no cover
+    """Whether pixel ``q``'s XYZ is farther than :data:`UNREACHABLE` × Y (max norm) from
+    every combination of the colour matching functions ``a[0:3, b]`` of its bands with
+    power, when there are one or two (numba).
+
+    Every weight vector of :func:`_weights_pinv` lies in the span of those bands (its
+    passes only drop bands, the final clip only zeroes weights), and a residual's max norm
+    is at least its Euclidean norm over √3, so the pixel then stays unmatched whatever its
+    weights: the distance to the span bounds the error from below."""
+    n = p.shape[1]
+    b1 = -1
+    b2 = -1
+    for b in range(n):
+        if p[q, b] > 0:
+            if b1 < 0:
+                b1 = b
+            elif b2 < 0:
+                b2 = b
+            else:
+                return False  # three or more: the span may reach it
+    if b1 < 0:
+        return False
+    x0, x1, x2 = xyz[q, 0], xyz[q, 1], xyz[q, 2]
+    u0, u1, u2 = a[0, b1], a[1, b1], a[2, b1]
+    uu = u0 * u0 + u1 * u1 + u2 * u2
+    if not uu > 0:
+        return False
+    if b2 < 0:
+        t = (x0 * u0 + x1 * u1 + x2 * u2) / uu
+        r0, r1, r2 = x0 - t * u0, x1 - t * u1, x2 - t * u2
+    else:
+        v0, v1, v2 = a[0, b2], a[1, b2], a[2, b2]
+        uv = u0 * v0 + u1 * v1 + u2 * v2
+        vv = v0 * v0 + v1 * v1 + v2 * v2
+        det = uu * vv - uv * uv
+        if not det > 1e-9 * uu * vv:  # nearly parallel: leave it to the pseudo-inverse
+            return False
+        xu = x0 * u0 + x1 * u1 + x2 * u2
+        xv = x0 * v0 + x1 * v1 + x2 * v2
+        al = (xu * vv - xv * uv) / det
+        be = (xv * uu - xu * uv) / det
+        r0 = x0 - al * u0 - be * v0
+        r1 = x1 - al * u1 - be * v1
+        r2 = x2 - al * u2 - be * v2
+    dist = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2) / np.sqrt(3.0)
+    return dist > UNREACHABLE * max(x1, 1e-300)
+
+
 @nb.njit(cache=True, nogil=True)
-def _match_rows(p, xyz, a, max_passes, w, fallback):  # pragma: no cover
+def _match_rows(p, xyz, a, max_passes, unreachable_as_given, w, fallback):  # pragma: no cover
     """:func:`_weights_pinv` per pixel with a direct solve: the ``c × c`` system
     ``(A·diag(d)·Aᵀ)·λ = XYZ − A·d`` by Cholesky after Jacobi scaling.  A pixel whose system
     is singular or ill-conditioned (a pivot below :data:`PIVOT_TOL`) is flagged in
-    ``fallback`` (its ``w`` row is then undefined)."""
+    ``fallback`` (its ``w`` row is then undefined) — unless ``unreachable_as_given`` and
+    :func:`_out_of_reach`: its ``w`` row is then its ``p`` row."""
     n_pix, n = p.shape
     c = a.shape[0]
     m = np.empty((c, c))
@@ -275,7 +341,11 @@ def _match_rows(p, xyz, a, max_passes, w, fallback):  # pragma: no cover
             if not negative:
                 break
         if not ok:
-            fallback[q] = True
+            if unreachable_as_given and _out_of_reach(p, xyz, a, q):
+                for b in range(n):
+                    w[q, b] = p[q, b]
+            else:
+                fallback[q] = True
             continue
         for b in range(n):
             if w[q, b] < 0:

@@ -296,7 +296,8 @@ class SpectralGenerator:
         # Systematic sampling: ray k takes the band b with M_{b-1} ≤ k < M_b.
         cum, m, prior = np.empty_like(w0), np.empty_like(w0), np.empty_like(w0)
         _systematic_counts(w0, w0.sum(axis=1), n, u, cum, m, prior)
-        w, _ = xyz_matched_weights(prior, xyz, self._cmf_centres)
+        # A pixel its few bands cannot match keeps its prior (below): no pseudo-inverse.
+        w, _ = xyz_matched_weights(prior, xyz, self._cmf_centres, unreachable_as_given=True)
         fbar = mean_projected_solid_angle(self.scene, self.target, self.nx, self.ny, pix)
         factor = K_M * self._cmf_centres[:, 1] if plan.photometric else np.ones(w.shape[1])
         flux = np.empty_like(w)
