@@ -530,6 +530,10 @@ class Job:
             else:
                 from specsource.sampling.spectral_plan import plan_spectral
 
+                # The early solid angles first, their last blocks on both cores (a parallel
+                # kernel beside that thread would wait for its slowest share).
+                early, self._early_solid_angles = self._early_solid_angles, None
+                solid = early and early.result_for(region.scene, region.pixels.shape)
                 allocation, self._info = plan_spectral(
                     model,
                     scene=region.scene,
@@ -538,10 +542,8 @@ class Job:
                     wavelengths=cfg.wavelengths,
                     sampling=cfg.sampling,
                     photometric=cfg.units == "photometric",
-                    solid_angles=self._early_solid_angles
-                    and self._early_solid_angles.result_for(region.scene, region.pixels.shape),
+                    solid_angles=solid,
                 )
-                self._early_solid_angles = None
                 if not cfg.allow_empty:
                     from specsource.planning_checks import check_spectral_plan
 

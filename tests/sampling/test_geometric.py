@@ -262,3 +262,26 @@ def test_every_pixels_solid_angle_at_once_is_pixel_power_s_bit_for_bit(target):
         power_from_solid_angles(f, lit, radiance[:-1], 0.37, got)
     with pytest.raises(ValueError, match="solid angles"):
         power_from_solid_angles(f, lit, radiance, 0.37, np.zeros(nx * ny + 1))
+
+
+def test_the_early_solid_angles_are_every_pixel_s_whoever_computes_the_blocks(monkeypatch):
+    """EarlySolidAngles: a background thread and the caller share the blocks; the array is
+    pixel_solid_angles', a different scene or size gets None, and so does a failure."""
+    import specsource.sampling.geometric as geometric
+    from specsource.sampling.early_geometry import EarlySolidAngles
+
+    monkeypatch.setattr(geometric, "SOLID_ANGLE_BLOCK", 997)  # many blocks for both threads
+    target = TILTED[0]
+    nx, ny = 410, 230
+    want = pixel_solid_angles(SCENE, target, nx, ny)
+    early = EarlySolidAngles(SCENE, target, nx, ny)
+    np.testing.assert_array_equal(early.result_for(SCENE, (ny, nx, 3)), want)
+    other = Scene(width_mm=401, height_mm=300, origin_mm=(0, 0, -1000))
+    assert EarlySolidAngles(SCENE, target, nx, ny).result_for(other, (ny, nx)) is None
+    assert EarlySolidAngles(SCENE, target, nx, ny).result_for(SCENE, (ny, nx + 1)) is None
+
+    def fail(*args):
+        raise MemoryError("no room")
+
+    monkeypatch.setattr(geometric, "fill_pixel_solid_angles", fail)
+    assert EarlySolidAngles(SCENE, target, nx, ny).result_for(SCENE, (ny, nx)) is None

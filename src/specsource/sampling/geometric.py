@@ -22,6 +22,8 @@ from specsource.geometry import Scene, Target
 from specsource.parallel.threads import map_ranges
 
 __all__ = [
+    "SOLID_ANGLE_BLOCK",
+    "fill_pixel_solid_angles",
     "pixel_power",
     "pixel_projected_solid_angle",
     "pixel_solid_angles",
@@ -222,6 +224,28 @@ def pixel_solid_angles(
     return out
 
 
+#: Pixels per block of :func:`fill_pixel_solid_angles`' callers (a few ms of work).
+SOLID_ANGLE_BLOCK = _BLOCK
+
+
+def fill_pixel_solid_angles(
+    scene: Scene, target: Target, nx: int, ny: int, out: np.ndarray, start: int, stop: int
+) -> None:
+    """:func:`pixel_solid_angles` of pixels ``start:stop`` into ``out[start:stop]`` (the same
+    bits; any split of the image into ranges gives the same array).
+
+    Parameters
+    ----------
+    scene, target, nx, ny
+        As :func:`pixel_solid_angles`.
+    out : (nx·ny,) ndarray of float64
+        Receives the values.
+    start, stop
+        Flat pixel range.
+    """
+    _psa_grid(_psa_vector(scene, target), int(nx), int(ny), out, int(start), int(stop))
+
+
 def power_from_solid_angles(
     solid_angles: np.ndarray,
     pixels: npt.ArrayLike,
@@ -245,7 +269,22 @@ def power_from_solid_angles(
         raise ValueError(f"pixel_power: {weights.size} radiances for {idx.size} pixels")
     if out.shape != solid_angles.shape:
         raise ValueError(f"pixel_power: {solid_angles.size} solid angles for {out.size} pixels")
-    out[idx] = (weights * float(area)) * solid_angles[idx]
+    if _power_scatter(idx, weights, float(area), solid_angles, out):
+        raise ValueError(f"pixel_power: pixel indices outside 0..{out.size - 1}")
+
+
+@_jit
+def _power_scatter(pixels, weights, factor, solid, out):  # pragma: no cover - compiled
+    """``out[p] = (weights[i]·factor)·solid[p]`` for ``p = pixels[i]`` (as :func:`_psa_pixels`
+    scatters); returns whether an index lay outside (skipped)."""
+    outside = False
+    for i in range(pixels.size):
+        p = pixels[i]
+        if p < 0 or p >= out.size:
+            outside = True
+            continue
+        out[p] = (weights[i] * factor) * solid[p]
+    return outside
 
 
 _NO_WEIGHTS = np.empty(0)
