@@ -51,10 +51,10 @@ __all__ = [
 ]
 
 #: Seconds per ray to generate, by kind of job.
-GENERATE_S: dict[str, float] = {"rgb3": 0.06e-6, "continuous": 0.2e-6, "bands": 0.15e-6}
+GENERATE_S: dict[str, float] = {"rgb3": 0.06e-6, "continuous": 0.15e-6, "bands": 0.15e-6}
 
 #: Seconds per pixel that gets rays, by kind of job.
-PIXEL_S: dict[str, float] = {"rgb3": 0.6e-6, "continuous": 0.0, "bands": 4e-6}
+PIXEL_S: dict[str, float] = {"rgb3": 0.6e-6, "continuous": 0.0, "bands": 1.2e-6}
 
 #: Seconds per ray to check, pack and write, by format.
 WRITE_S: dict[str, float] = {
