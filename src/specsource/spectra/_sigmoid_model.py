@@ -83,7 +83,7 @@ class SigmoidCoefficients(SpectralCoefficients):
 
     def __getattr__(self, name: str) -> Any:
         # Only reached for attributes the instance lacks: the deferred arrays.
-        if name in ("coefficients", "scale") and self.__dict__.get("lookup") is not None:
+        if name in ("coefficients", "scale") and "_lookup_lock" in self.__dict__:
             self.resolve()
             return self.__dict__[name]
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
@@ -103,6 +103,7 @@ class SigmoidCoefficients(SpectralCoefficients):
                 coefficients, scale = lookup()
                 object.__setattr__(self, "scale", scale)
                 object.__setattr__(self, "coefficients", coefficients)
+                object.__setattr__(self, "lookup", None)  # its request is not needed now
 
     def __getstate__(self) -> dict[str, Any]:
         # A pickled model (a Dask worker's copy) carries its coefficients, not the lookup.
