@@ -32,25 +32,3 @@ def test_a_decoded_image_is_linearised_with_the_configs_layer(tmp_path):
     np.testing.assert_allclose(job.linear.rgb, 0.5)
     assert specsource.Job(image).linear.layer == ""
     np.testing.assert_allclose(specsource.Job(image).linear.rgb, 0.25)
-
-
-def test_a_whole_image_plan_takes_its_solid_angles_from_the_early_thread(example_png, monkeypatch):
-    """Without a crop or a downsample, every pixel's F_p is computed beside the linearising
-    (Job._start_solid_angles); the plan is the one pixel_power gives, bit for bit."""
-    import numpy as np
-
-    import specsource.sampling.spectral_plan as sp
-    from specsource.job import Job
-
-    calls: list[int] = []
-    pixel_power = sp.pixel_power
-    monkeypatch.setattr(sp, "pixel_power", lambda *a: calls.append(1) or pixel_power(*a))
-    early = specsource.plan(example_png, rays=5000, seed=3)
-    assert calls == [] and early._early_solid_angles is None  # used, then released
-    specsource.plan(example_png, rays=5000, seed=3, crop=(0, 0, 60, 40))
-    assert calls == [1]  # a crop: the allocate stage computes them
-    monkeypatch.setattr(Job, "_start_solid_angles", lambda self, img: None)
-    late = specsource.plan(example_png, rays=5000, seed=3)
-    assert calls == [1, 1]
-    np.testing.assert_array_equal(early.allocation.counts, late.allocation.counts)
-    assert early._info.power_W == late._info.power_W

@@ -299,7 +299,6 @@ class Job:
         self._plan_notes: list[str] = []
         self._post_record: dict[str, Any] = {}
         self._on_stage = on_stage
-        self._early_solid_angles: Any = None
 
     @property
     def spectral(self) -> bool:
@@ -373,7 +372,6 @@ class Job:
         if not self.spectral or self.measured:
             return None
         img = self.image
-        self._start_solid_angles(img)
         with self._stage("linearise"):
             from specsource.colourspace import linearise
             from specsource.imaging.image import Image
@@ -390,22 +388,6 @@ class Job:
                 layer=self.config.image.layer if isinstance(self._source, Image) else None,
             )
         return lin
-
-    def _start_solid_angles(self, img: Image) -> None:
-        """Start every pixel's projected solid angle on a background thread when the region
-        is the whole image (:mod:`specsource.sampling.early_geometry`).  Any doubt (a crop,
-        a downsample, geometry the region stage will refuse) leaves it to that stage."""
-        cfg = self.config
-        if cfg.image.crop is not None or cfg.image.downsample > 1:
-            return
-        try:
-            scene = cfg.scene.resolve(img.width, img.height)
-            cfg.target.check_one_side_of(scene)
-        except Exception:  # the region stage raises it with its message
-            return
-        from specsource.sampling.early_geometry import EarlySolidAngles
-
-        self._early_solid_angles = EarlySolidAngles(scene, cfg.target, img.width, img.height)
 
     @cached_property
     def region(self) -> Region:
@@ -530,10 +512,6 @@ class Job:
             else:
                 from specsource.sampling.spectral_plan import plan_spectral
 
-                # The early solid angles first, their last blocks on both cores (a parallel
-                # kernel beside that thread would wait for its slowest share).
-                early, self._early_solid_angles = self._early_solid_angles, None
-                solid = early and early.result_for(region.scene, region.pixels.shape)
                 allocation, self._info = plan_spectral(
                     model,
                     scene=region.scene,
@@ -542,7 +520,6 @@ class Job:
                     wavelengths=cfg.wavelengths,
                     sampling=cfg.sampling,
                     photometric=cfg.units == "photometric",
-                    solid_angles=solid,
                 )
                 if not cfg.allow_empty:
                     from specsource.planning_checks import check_spectral_plan
@@ -691,16 +668,16 @@ class Job:
             notes=self.notes,
             planning_seconds=sum(self.timings.get(k, 0.0) for k in PLANNING_STAGES),
             remaining_seconds=remaining_seconds(self.kind, fmt, n, self.lit_pixels)
-            + lookup_seconds(len(m) if (m := self._pending_model()) is not None else 0),
+            + lookup_seconds(self._pending_pixels()),
             disk_bytes=nbytes,  # the generator needs no temporary files (partition-free order)
             free_bytes=free,
             directory=directory,
         )
 
-    def _pending_model(self) -> Any:
-        """The per-pixel model if its coefficient lookup is deferred (jakob2019), else None."""
+    def _pending_pixels(self) -> int:
+        """Pixels whose coefficients are still to be looked up (0 when none are deferred)."""
         model: Any = self.model.model if self.model is not None else None
-        return model if getattr(model, "pending", False) else None
+        return len(model) if getattr(model, "pending", False) else 0
 
     # -- rays -------------------------------------------------------------------------------
 
@@ -723,8 +700,10 @@ class Job:
         )
 
     def _resolve_coefficients(self) -> None:
-        """Run a deferred coefficient lookup, timed as the ``coefficients`` stage."""
-        if (model := self._pending_model()) is not None:
+        """Run the model's deferred coefficient lookup (jakob2019: a plan needs only its
+        integrals), timed as the ``coefficients`` stage."""
+        model: Any = self.model.model if self.model is not None else None
+        if getattr(model, "pending", False):
             with self._stage("coefficients"):
                 model.resolve()
 

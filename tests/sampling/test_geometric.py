@@ -14,8 +14,6 @@ from specsource.geometry import Scene, Target
 from specsource.sampling.geometric import (
     pixel_power,
     pixel_projected_solid_angle,
-    pixel_solid_angles,
-    power_from_solid_angles,
     projected_solid_angle,
     ray_geometry,
 )
@@ -239,49 +237,3 @@ def test_results_do_not_depend_on_the_threads(monkeypatch):
     many = pixel_projected_solid_angle(SCENE, target, nx, ny, pixels)
     monkeypatch.setenv("SPECSOURCE_THREADS", "1")
     np.testing.assert_array_equal(pixel_projected_solid_angle(SCENE, target, nx, ny, pixels), many)
-
-
-@pytest.mark.parametrize("target", TILTED + AXIS_ALIGNED)
-def test_every_pixels_solid_angle_at_once_is_pixel_power_s_bit_for_bit(target):
-    """The whole image's F_p (what a job computes beside the linearising) and the power
-    from it equal pixel_power's, to the last bit, whatever the threads."""
-    nx, ny = 300, 170  # several blocks
-    every = np.arange(nx * ny, dtype=np.int32)
-    f = pixel_solid_angles(SCENE, target, nx, ny)
-    np.testing.assert_array_equal(f, pixel_projected_solid_angle(SCENE, target, nx, ny, every))
-    np.testing.assert_array_equal(pixel_solid_angles(SCENE, target, nx, ny, workers=1), f)
-    rng = np.random.default_rng(8)
-    lit = np.sort(rng.permutation(nx * ny)[:9000]).astype(np.int32)
-    radiance = rng.lognormal(0.0, 3.0, lit.size)
-    want = np.full(nx * ny, -1.0)
-    pixel_power(SCENE, target, nx, ny, lit, radiance, 0.37, want)
-    got = np.full(nx * ny, -1.0)
-    power_from_solid_angles(f, lit, radiance, 0.37, got)
-    np.testing.assert_array_equal(got, want)
-    with pytest.raises(ValueError, match="radiances"):
-        power_from_solid_angles(f, lit, radiance[:-1], 0.37, got)
-    with pytest.raises(ValueError, match="solid angles"):
-        power_from_solid_angles(f, lit, radiance, 0.37, np.zeros(nx * ny + 1))
-
-
-def test_the_early_solid_angles_are_every_pixel_s_whoever_computes_the_blocks(monkeypatch):
-    """EarlySolidAngles: a background thread and the caller share the blocks; the array is
-    pixel_solid_angles', a different scene or size gets None, and so does a failure."""
-    import specsource.sampling.geometric as geometric
-    from specsource.sampling.early_geometry import EarlySolidAngles
-
-    monkeypatch.setattr(geometric, "SOLID_ANGLE_BLOCK", 997)  # many blocks for both threads
-    target = TILTED[0]
-    nx, ny = 410, 230
-    want = pixel_solid_angles(SCENE, target, nx, ny)
-    early = EarlySolidAngles(SCENE, target, nx, ny)
-    np.testing.assert_array_equal(early.result_for(SCENE, (ny, nx, 3)), want)
-    other = Scene(width_mm=401, height_mm=300, origin_mm=(0, 0, -1000))
-    assert EarlySolidAngles(SCENE, target, nx, ny).result_for(other, (ny, nx)) is None
-    assert EarlySolidAngles(SCENE, target, nx, ny).result_for(SCENE, (ny, nx + 1)) is None
-
-    def fail(*args):
-        raise MemoryError("no room")
-
-    monkeypatch.setattr(geometric, "fill_pixel_solid_angles", fail)
-    assert EarlySolidAngles(SCENE, target, nx, ny).result_for(SCENE, (ny, nx)) is None

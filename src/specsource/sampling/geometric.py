@@ -21,16 +21,7 @@ import numpy.typing as npt
 from specsource.geometry import Scene, Target
 from specsource.parallel.threads import map_ranges
 
-__all__ = [
-    "SOLID_ANGLE_BLOCK",
-    "fill_pixel_solid_angles",
-    "pixel_power",
-    "pixel_projected_solid_angle",
-    "pixel_solid_angles",
-    "power_from_solid_angles",
-    "projected_solid_angle",
-    "ray_geometry",
-]
+__all__ = ["pixel_power", "pixel_projected_solid_angle", "projected_solid_angle", "ray_geometry"]
 
 #: Points per thread task of the compiled loops.
 _BLOCK = 1 << 17
@@ -195,98 +186,6 @@ def pixel_power(
         raise ValueError(f"pixel_power: pixel indices outside 0..{nx * ny - 1}")
 
 
-def pixel_solid_angles(
-    scene: Scene, target: Target, nx: int, ny: int, *, workers: int | None = None
-) -> np.ndarray:
-    """``F_p`` from the centre of every pixel, in row-major order (sr).
-
-    The values :func:`pixel_power` multiplies by, bit for bit, for all ``nx·ny`` pixels
-    at once: the geometry alone, so a job computes them on a spare core while the image
-    is linearised (:meth:`specsource.job.Job.allocation`).
-
-    Parameters
-    ----------
-    scene, target
-        Geometry.
-    nx, ny
-        Image width and height in pixels.
-    workers
-        Threads (default: the usable cores; 1 runs on the calling thread).
-
-    Returns
-    -------
-    (nx·ny,) ndarray of float64
-    """
-    g = _psa_vector(scene, target)
-    nx, ny = int(nx), int(ny)
-    out = np.empty(nx * ny)
-    map_ranges(lambda i, j: _psa_grid(g, nx, ny, out, i, j), out.size, _BLOCK, workers=workers)
-    return out
-
-
-#: Pixels per block of :func:`fill_pixel_solid_angles`' callers (a few ms of work).
-SOLID_ANGLE_BLOCK = _BLOCK
-
-
-def fill_pixel_solid_angles(
-    scene: Scene, target: Target, nx: int, ny: int, out: np.ndarray, start: int, stop: int
-) -> None:
-    """:func:`pixel_solid_angles` of pixels ``start:stop`` into ``out[start:stop]`` (the same
-    bits; any split of the image into ranges gives the same array).
-
-    Parameters
-    ----------
-    scene, target, nx, ny
-        As :func:`pixel_solid_angles`.
-    out : (nx·ny,) ndarray of float64
-        Receives the values.
-    start, stop
-        Flat pixel range.
-    """
-    _psa_grid(_psa_vector(scene, target), int(nx), int(ny), out, int(start), int(stop))
-
-
-def power_from_solid_angles(
-    solid_angles: np.ndarray,
-    pixels: npt.ArrayLike,
-    radiance: npt.ArrayLike,
-    area: float,
-    out: np.ndarray,
-) -> None:
-    """:func:`pixel_power` from :func:`pixel_solid_angles`: ``out[p] = (L_p · A) · F_p``
-    for the pixels listed, bit for bit the same.
-
-    Parameters
-    ----------
-    solid_angles : (nx·ny,) ndarray of float64
-        From :func:`pixel_solid_angles`.
-    pixels, radiance, area, out
-        As :func:`pixel_power`.
-    """
-    idx = _pixel_index(pixels)
-    weights = np.asarray(radiance, np.float64).reshape(-1)
-    if weights.size != idx.size:
-        raise ValueError(f"pixel_power: {weights.size} radiances for {idx.size} pixels")
-    if out.shape != solid_angles.shape:
-        raise ValueError(f"pixel_power: {solid_angles.size} solid angles for {out.size} pixels")
-    if _power_scatter(idx, weights, float(area), solid_angles, out):
-        raise ValueError(f"pixel_power: pixel indices outside 0..{out.size - 1}")
-
-
-@_jit
-def _power_scatter(pixels, weights, factor, solid, out):  # pragma: no cover - compiled
-    """``out[p] = (weights[i]·factor)·solid[p]`` for ``p = pixels[i]`` (as :func:`_psa_pixels`
-    scatters); returns whether an index lay outside (skipped)."""
-    outside = False
-    for i in range(pixels.size):
-        p = pixels[i]
-        if p < 0 or p >= out.size:
-            outside = True
-            continue
-        out[p] = (weights[i] * factor) * solid[p]
-    return outside
-
-
 _NO_WEIGHTS = np.empty(0)
 
 
@@ -383,21 +282,6 @@ def _psa_points(g, pts, out, start, stop):  # pragma: no cover - compiled
     """``out[i] = F(pts[i])`` for ``start ≤ i < stop``."""
     for i in range(start, stop):
         out[i] = _psa_at(g, g[14] - pts[i, 0], g[15] - pts[i, 1], g[16] - pts[i, 2])
-
-
-@_jit
-def _psa_grid(g, nx, ny, out, start, stop):  # pragma: no cover - compiled
-    """``out[p] = F`` from the centre of pixels ``start ≤ p < stop``: the arithmetic of
-    :func:`_psa_pixels` (``a = b = ½``, no weights)."""
-    for p in range(start, stop):
-        row = p // nx
-        col = p - row * nx
-        s = ((col + 0.5) / nx - 0.5) * g[9]
-        t = (0.5 - (row + 0.5) / ny) * g[10]
-        x0 = (s * g[3] + t * g[6]) + g[0]
-        x1 = (s * g[4] + t * g[7]) + g[1]
-        x2 = (s * g[5] + t * g[8]) + g[2]
-        out[p] = _psa_at(g, g[14] - x0, g[15] - x1, g[16] - x2)
 
 
 @_jit

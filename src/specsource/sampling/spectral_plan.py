@@ -16,7 +16,7 @@ from specsource.parallel.threads import map_ranges
 from specsource.sampling.auto_bands import AutoBands, choose_bands
 from specsource.sampling.bands import uniform_bands
 from specsource.sampling.budget import allocate_rays
-from specsource.sampling.geometric import pixel_power, power_from_solid_angles
+from specsource.sampling.geometric import pixel_power
 from specsource.sampling.options import BudgetOptions, SamplingOptions, WavelengthOptions
 from specsource.sampling.spectral import SpectralPlan
 from specsource.spectra.image_model import ImageModel
@@ -92,7 +92,6 @@ def plan_spectral(
     wavelengths: WavelengthOptions,
     sampling: SamplingOptions,
     photometric: bool,
-    solid_angles: np.ndarray | None = None,
 ) -> tuple[SpectralPlan, PlanInfo]:
     """Measure pixel power, allocate rays and choose bands.
 
@@ -106,9 +105,6 @@ def plan_spectral(
         The sampling stage's options.
     photometric
         Fluxes in lm.
-    solid_angles : (H·W,) ndarray, optional
-        :func:`~specsource.sampling.geometric.pixel_solid_angles` of this scene and target,
-        if already computed (the pixel power is then the same, bit for bit).
     """
     from specsource.spectra._colorimetry import colorimetry
 
@@ -124,10 +120,7 @@ def plan_spectral(
     area_m2 = scene.pixel_area_mm2(nx, ny) * _MM2_TO_M2
     power = np.zeros(ny * nx)  # P_p = (∫ L_p dλ · A_p) · F_p, one compiled pass
     radiance = _integrated_radiance(model, lit, wavelengths.range_nm)
-    if solid_angles is not None and solid_angles.shape == power.shape:
-        power_from_solid_angles(solid_angles, lit, radiance, area_m2, power)
-    else:
-        pixel_power(scene, target, nx, ny, lit, radiance, area_m2, power)
+    pixel_power(scene, target, nx, ny, lit, radiance, area_m2, power)
     del radiance
     counts = allocate_rays(
         power.reshape(ny, nx),
