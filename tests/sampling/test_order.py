@@ -86,10 +86,10 @@ def test_cell_index_finds_every_ray_s_cell():
 
 
 @pytest.mark.slow  # compiles two test kernels (about 10 s); the goldens hold the bytes meanwhile
-def test_the_written_out_stratum_rounds_are_the_feistel_walk_and_the_five_dims_its_calls():
-    """``stratum`` (four rounds written out, then cycle walking) is ``feistel_walk`` with the
-    pixel as the tweak, and the spectral kernels' five interleaved dimensions are five
-    ``stratum`` calls: ``(σ_d(k) + ξ_d)/n``."""
+def test_the_stratum_passes_are_the_feistel_walk_and_the_five_dims_its_calls():
+    """``stratum`` (a pass of the compile-time ``STRATUM_ROUNDS`` rounds, then cycle walking)
+    is ``feistel_walk`` with the pixel as the tweak, and the spectral kernels' five
+    interleaved dimensions are five ``stratum`` calls: ``(σ_d(k) + ξ_d)/n``."""
     import numba as nb
 
     from specsource.sampling.order import STRATUM_ROUNDS, feistel_walk, round_keys, stratum

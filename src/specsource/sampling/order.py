@@ -34,6 +34,7 @@ __all__ = [
     "FILE_ROUNDS",
     "STRATUM_ROUNDS",
     "FilePermutation",
+    "feistel_pass",
     "feistel_walk",
     "in_file_order",
     "permute_range",
@@ -76,24 +77,34 @@ def feistel_walk(i, n, bits, keys, tweak):  # pragma: no cover
         Folded into every round (0, or e.g. a pixel index shifted above the half's bits).
     """
     u = bits // 2
-    v = bits - u
+    v = np.uint64(bits - u)
     mask_u = (np.uint64(1) << np.uint64(u)) - np.uint64(1)
-    mask_v = (np.uint64(1) << np.uint64(v)) - np.uint64(1)
+    mask_v = (np.uint64(1) << v) - np.uint64(1)
     x = i
     while True:
-        a = x >> np.uint64(v)
-        b = x & mask_v
-        for r in range(keys.size):
-            f = mix64((b | tweak) ^ keys[r])
-            if r % 2 == 0:
-                c = a ^ (f & mask_u)
-            else:
-                c = a ^ (f & mask_v)
-            a = b
-            b = c
-        x = (a << np.uint64(v)) | b
+        x = feistel_pass(x, v, mask_u, mask_v, tweak, keys, keys.size)
         if x < n:
             return x
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def feistel_pass(x, v, mask_u, mask_v, tweak, keys, rounds):  # pragma: no cover
+    """One application of ``rounds`` Feistel rounds to ``x`` (halves ``x >> v`` and
+    ``x & mask_v``; round ``r`` XORs the SplitMix64 finaliser of the other half, the tweak
+    and ``keys[r]`` into one half) (numba).  With a compile-time ``rounds`` (the strata's
+    :data:`STRATUM_ROUNDS`) LLVM unrolls the loop, so that several permutations of a ray
+    are independent straight-line code the processor overlaps."""
+    a = x >> v
+    b = x & mask_v
+    for r in range(rounds):
+        f = mix64((b | tweak) ^ keys[r])
+        if r % 2 == 0:
+            c = a ^ (f & mask_u)
+        else:
+            c = a ^ (f & mask_v)
+        a = b
+        b = c
+    return (a << v) | b
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -115,22 +126,9 @@ def stratum_setup(n, pixel):  # pragma: no cover
 
 @nb.njit(cache=True, nogil=True, inline="always")
 def stratum_pass(x, v, mask_u, mask_v, tweak, keys):  # pragma: no cover
-    """One application of the :data:`STRATUM_ROUNDS` = 4 Feistel rounds of
-    :func:`feistel_walk` (the rounds written out: the five permutations of a ray are then
-    independent straight-line code the processor overlaps) (numba)."""
-    a = x >> v
-    b = x & mask_v
-    c = a ^ (mix64((b | tweak) ^ keys[0]) & mask_u)
-    a = b
-    b = c
-    c = a ^ (mix64((b | tweak) ^ keys[1]) & mask_v)
-    a = b
-    b = c
-    c = a ^ (mix64((b | tweak) ^ keys[2]) & mask_u)
-    a = b
-    b = c
-    c = a ^ (mix64((b | tweak) ^ keys[3]) & mask_v)
-    return (b << v) | c
+    """:func:`feistel_pass` with the :data:`STRATUM_ROUNDS` rounds of a stratum
+    permutation (numba)."""
+    return feistel_pass(x, v, mask_u, mask_v, tweak, keys, STRATUM_ROUNDS)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
