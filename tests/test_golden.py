@@ -2,7 +2,9 @@
 
 The hashes were taken before the staged-pipeline refactor (issue 10) and retaken when ray
 generation became partition-free (counter-based random numbers and a Feistel file order) and
-when the per-pixel model became float32 with table-based pixel power (docs/changelog.md); a
+when the per-pixel model became float32 with table-based pixel power, and again when the
+file order and the strata became mixed-radix Feistel networks and a spectral ray's five
+jitters came from one hash (docs/changelog.md); a
 change that alters any of them changes what users get for a fixed seed and must say so in
 docs/changelog.md.
 """
@@ -75,16 +77,16 @@ CONVERT_CASES: dict[str, tuple[list[str], str]] = {
 }
 
 GOLDEN: dict[str, str] = {
-    "rgb3-npy": "2a1411fb30249a8acd7fe7f315ce27448a533db02cf26c3b2c1365d6f1eafff1",
-    "rgb3-tracepro": "e0d0b13731362213f214fd75b2c01eae8d95e2fcc19d8ebd9ea0e069f1f196a2",
-    "rgb3-zemax": "dd16dffc3655cffa58bed5cc1f4e46b6ff46f684bb91f999c89f1a4ab8c66bbd",
+    "rgb3-npy": "d083ad84ddd9b7c5de550e0c9e4a7580828091c346bf3a344051b7f715864431",
+    "rgb3-tracepro": "31f5382b892d61501782bfe42b145cf038716be15e4a68fb08a264fdca9d258c",
+    "rgb3-zemax": "5ce5b0134719b5fdc92c451adac7e1ed76bd1627b0f2ec2a9b6542f56d817816",
     "spectra-exr": "e91eacc187ad4ee0be43f51968e20eb34923dad3e03a4333c32e5de618a46665",
-    "spectral-auto-lighttools": "81047f514cade4c92e267be50ff13815bba7c13828563653e7e45db980eca9ff",
-    "spectral-bands-tm25": "4057a963eb1a80a872d2211a3dafa178df8149f7333d8a7cd75104e7079c4b99",
-    "spectral-continuous-zemax": "9dc02d4a6f0abbcfb67e6e97a19470e3450c2acb44645e5c9ccfc6fc87dc55dc",
-    "spectral-otsu-rect-zemax": "0a7bf6e6b955c855a28f4ecec1afabab053204ce9cc208993fa92964a8a8fafb",
-    "spectral-photometric-tracepro": "df0cce9a4a80fa2db57f1eec7c243c0c7a7b1df9b6c6d91bd4e932258bbe8214",
-    "spectral-reflectance-npy": "bda99f9533f16834e6c12900f09ce91ffdb06bb06dc3972c81a74f195fffc3f3",
+    "spectral-auto-lighttools": "11a2eeb2c312d3fa411c2d6e89d6e4fb6601421268425becf3b569eeecbafedc",
+    "spectral-bands-tm25": "51f406cce702c301cb935c20f7bcc99e36b9e0deed08feddc713e6a9758164ef",
+    "spectral-continuous-zemax": "fe29276a1f72699e5fd04a0de4a6b4984cb40095a8dd673679ae25db27846867",
+    "spectral-otsu-rect-zemax": "af3fee29b1f67b2e5b565db7a873392696cdb32dabfcdeb3b9e5ff5d50bcbda1",
+    "spectral-photometric-tracepro": "c475368067e4a7b3a91ba40e91ce5249c0c45d7c94f660aa82058a92a54d1272",
+    "spectral-reflectance-npy": "8d41441871a67b94c27d530c4f7f802bcf361ebb1eaa473601127b2016dfa530",
 }
 
 

@@ -9,7 +9,7 @@ from scipy import stats
 
 from specsource.sampling.cells import CellIndex
 from specsource.sampling.order import FilePermutation
-from specsource.sampling.rng import stream_key, uniforms
+from specsource.sampling.rng import mix64_int, stream_key, uniforms, uniforms5
 
 
 @pytest.mark.parametrize("n", [0, 1, 2, 3, 4, 5, 17, 1000, 4096, 4097, 65_537])
@@ -76,6 +76,26 @@ def test_uniforms_are_uniform_independent_and_counter_based():
     assert stream_key(2**70 + 1, 0, 3) != stream_key(1, 0, 3)
 
 
+def test_the_five_jitters_are_uniform_independent_and_counter_based():
+    """``uniform5``: five 32-bit uniforms from one counter, each uniform (KS), pairwise and
+    serially uncorrelated, the first the top 32 bits of ``uniform``'s hash."""
+    keys = np.array([stream_key(4, 0, d) for d in range(5)], np.uint64)
+    u = uniforms5(keys, np.arange(200_000))
+    assert u.shape == (200_000, 5) and u.min() >= 0.0 and u.max() < 1.0
+    for d in range(5):
+        assert stats.kstest(u[:, d], "uniform").pvalue > 1e-3
+        assert abs(np.corrcoef(u[:-1, d], u[1:, d])[0, 1]) < 0.01
+        np.testing.assert_array_equal(u[:, d] * 2.0**32, np.floor(u[:, d] * 2.0**32))
+    corr = np.corrcoef(u.T)
+    assert np.abs(corr[np.triu_indices(5, 1)]).max() < 0.01
+    # Joint uniformity of a pair: a 10 × 10 chi-square.
+    cells = np.bincount((u[:, 1] * 10).astype(int) * 10 + (u[:, 3] * 10).astype(int), minlength=100)
+    assert stats.chisquare(cells).pvalue > 1e-3
+    top = np.floor(uniforms(int(keys[0]), np.arange(1000)) * 2.0**32) / 2.0**32
+    np.testing.assert_array_equal(u[:1000, 0], top)
+    np.testing.assert_array_equal(uniforms5(keys, np.array([7, 150_000])), u[[7, 150_000]])
+
+
 def test_cell_index_finds_every_ray_s_cell():
     rng = np.random.default_rng(0)
     counts = rng.integers(0, 4, 5000) * (rng.random(5000) < 0.3)  # long runs of empty cells
@@ -85,35 +105,81 @@ def test_cell_index_finds_every_ray_s_cell():
     np.testing.assert_array_equal(index.cell_of(g), np.repeat(np.arange(counts.size), counts))
 
 
-@pytest.mark.slow  # compiles two test kernels (about 10 s); the goldens hold the bytes meanwhile
+def _reference_pass(x: int, n: int, tweak: int, keys) -> int:
+    """One pass of the mixed-radix Feistel network of sampling/order.py, in Python ints."""
+    s = (n - 1).bit_length() // 2 if n > 1 else 0
+    q = max((n + (1 << s) - 1) >> s, 1)
+    lo, hi = x & ((1 << s) - 1), x >> s
+    for r, key in enumerate(int(k) for k in keys):
+        if r % 2 == 0:
+            hi = (hi + (((mix64_int((lo | tweak) ^ key) >> 32) * q) >> 32)) % q
+        else:
+            lo = (lo + mix64_int((hi | tweak) ^ key)) & ((1 << s) - 1)
+    return (hi << s) | lo
+
+
+def _reference_walk(i: int, n: int, tweak: int, keys) -> tuple[int, int]:
+    """``π(i)`` by the reference pass and cycle walking, and the number of passes."""
+    x, passes = _reference_pass(i, n, tweak, keys), 1
+    while x >= n:
+        x, passes = _reference_pass(x, n, tweak, keys), passes + 1
+    return x, passes
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 150, 1000, 4097, 2_250_000])
+def test_the_file_order_is_the_mixed_radix_feistel_walk(n):
+    """The compiled file order against the construction written out in Python ints: a
+    mixed-radix Feistel network on ``[0, 2ˢ·q)`` (``s = ⌊⌈log₂ n⌉/2⌋``, ``q = ⌈n/2ˢ⌉``)
+    with cycle walking.  The domain exceeds ``n`` by less than ``2ˢ ≤ √(2n)``, so walks
+    are rare."""
+    perm = FilePermutation.of(n, seed=21, frame=2)
+    positions = sorted({0, n // 7, n // 2, n - 1} | set(range(min(n, 300))))
+    got = perm.generation_index(0, n)[positions] if n < 10_000 else None
+    walks = 0
+    for i in positions:
+        want, passes = _reference_walk(i, n, 0, perm.keys)
+        walks += passes > 1
+        value = got[positions.index(i)] if got is not None else perm.generation_index(i, i + 1)[0]
+        assert int(value) == want
+    s = (n - 1).bit_length() // 2 if n > 1 else 0
+    excess = (((n + (1 << s) - 1) >> s) << s) - n
+    assert excess < (1 << s) <= np.sqrt(2 * n)
+    assert walks <= max(3, 3 * len(positions) * excess / (excess + n))
+
+
+@pytest.mark.slow  # compiles three test kernels (about 10 s); the goldens hold the bytes meanwhile
 def test_the_stratum_passes_are_the_feistel_walk_and_the_five_dims_its_calls():
     """``stratum`` (a pass of the compile-time ``STRATUM_ROUNDS`` rounds, then cycle walking)
-    is ``feistel_walk`` with the pixel as the tweak, and the spectral kernels' five
-    interleaved dimensions are five ``stratum`` calls: ``(σ_d(k) + ξ_d)/n``."""
+    is the reference mixed-radix walk with the pixel as the tweak (and ``feistel_walk``
+    with those keys), and the spectral kernels' five interleaved dimensions are five
+    ``stratum`` calls: ``(σ_d(k) + ξ_d)/n`` with the jitters of ``uniform5``."""
     import numba as nb
 
-    from specsource.sampling.order import STRATUM_ROUNDS, feistel_walk, round_keys, stratum
-    from specsource.sampling.rng import uniform
+    from specsource.sampling.order import (
+        STRATUM_ROUNDS,
+        feistel_walk,
+        radix_setup,
+        round_keys,
+        stratum,
+    )
+    from specsource.sampling.rng import uniform5
     from specsource.sampling.spectral import _dims
 
     @nb.njit
     def both(n, keys, pixel, out):
-        bits = 0
-        m = n - 1
-        while m > 0:
-            bits += 1
-            m >>= 1
+        s, mask, q = radix_setup(n)
         for k in range(n):
             out[k, 0] = stratum(k, n, keys, pixel)
             out[k, 1] = feistel_walk(
-                np.uint64(k), np.uint64(n), bits, keys, np.uint64(pixel) << np.uint64(32)
+                np.uint64(k), np.uint64(n), s, mask, q, np.uint64(pixel) << np.uint64(32), keys
             )
 
     @nb.njit
     def dims(g, k, n, p, jitter, strata, out):
         out[0, :] = _dims(g, k, n, p, jitter, strata, True, True)
+        xi = uniform5(jitter, g, True)
         for d in range(5):
-            out[1, d] = (stratum(k, n, strata[d], p) + uniform(jitter[d], g)) / n
+            out[1, d] = (stratum(k, n, strata[d], p) + xi[d]) / n
         a, b, u1, u2, _ = _dims(g, k, n, p, jitter, strata, True, False)
         out[2, 0], out[2, 1], out[2, 2], out[2, 3] = a, b, u1, u2
 
@@ -125,6 +191,8 @@ def test_the_stratum_passes_are_the_feistel_walk_and_the_five_dims_its_calls():
             both(n, strata[1], pixel, out)
             np.testing.assert_array_equal(out[:, 0], out[:, 1])
             assert sorted(out[:, 0].tolist()) == list(range(n))
+            for k in (0, 1, n // 2, n - 1):
+                assert out[k, 0] == _reference_walk(k, n, pixel << 32, strata[1])[0]
             for k in (0, n // 3, n - 1):
                 got = np.empty((3, 5))
                 dims(np.uint64(10 * k + 3), k, n, pixel, jitter, strata, got)

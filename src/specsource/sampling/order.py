@@ -3,19 +3,24 @@
 Ray ``i`` of the file (``0 ≤ i < N``) is generation index ``g = π(i)``, ``π`` a
 pseudo-random permutation of ``[0, N)`` keyed by ``(seed, frame)``:
 
-* a Feistel network on ``b = ⌈log₂ N⌉`` bits (halves of ``⌊b/2⌋`` and ``⌈b/2⌉`` bits,
-  alternating, :data:`FILE_ROUNDS` rounds, round function the SplitMix64 finaliser of
-  the half XOR a round key) is a bijection of ``[0, 2ᵇ)``;
+* a *mixed-radix* Feistel network (:data:`FILE_ROUNDS` rounds) is a bijection of
+  ``[0, 2ˢ·q)``, with ``b = ⌈log₂ N⌉``, ``s = ⌊b/2⌋`` and ``q = ⌈N/2ˢ⌉``: ``x = hi·2ˢ + lo``,
+  even rounds add a keyed hash of ``lo`` (the SplitMix64 finaliser of ``lo`` XOR a round
+  key, reduced to ``[0, q)`` by a multiply-shift) to ``hi`` modulo ``q``, odd rounds one of
+  ``hi`` to ``lo`` modulo ``2ˢ``;
 * *cycle walking* — apply it again while the value is ``≥ N`` — restricts it to a
-  bijection of ``[0, N)`` (fewer than two applications on average, since ``2ᵇ < 2N``).
+  bijection of ``[0, N)``.  The domain exceeds ``N`` by less than ``2ˢ ≤ √(2N)``, so a
+  walk is rare (6 % of the values at ``N = 150``, 0.03 % at ``N = 2.25·10⁶``; on ``[0, 2ᵇ)``
+  it is up to half of them, and the mispredicted branches had cost more than the rounds).
 
 No ray has to be seen before another is emitted, nothing is buffered or written to
 temporary files, and since ``π`` is (to every statistical test we can run) a uniformly
 random permutation, the first ``k`` rays of a file are a uniformly random ``k``-subset:
 any prefix is an unbiased subsample.
 
-:func:`stratum` is the same construction on ``[0, n)`` for the stratified sampler, keyed
-per pixel and dimension (:data:`STRATUM_ROUNDS` rounds).
+:func:`stratum`, the stratified sampler's bijection of ``[0, n)`` keyed per pixel and
+dimension, is the same construction with :data:`STRATUM_ROUNDS` rounds and the pixel as a
+tweak in every round.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
+from numba.cpython.unsafe.numbers import leading_zeros
 
 from specsource.parallel.threads import ordered_map
 from specsource.rays import RayBatch
@@ -38,6 +44,7 @@ __all__ = [
     "feistel_walk",
     "in_file_order",
     "permute_range",
+    "radix_setup",
     "stratum",
     "stratum_finish",
     "stratum_pass",
@@ -54,14 +61,45 @@ LOCALITY_BUCKETS = 4096
 LOCALITY_CELLS = 1 << 16
 
 
-def _bits(n: int) -> int:
-    """``⌈log₂ n⌉`` (0 for ``n ≤ 1``)."""
-    return max(0, int(n - 1).bit_length())
+@nb.njit(cache=True, nogil=True, inline="always")
+def radix_setup(n):  # pragma: no cover
+    """The digits of the bijection of ``[0, n)`` (numba): the low digit's bits
+    ``s = ⌊⌈log₂ n⌉/2⌋`` and mask ``2ˢ − 1``, and the high digit's radix ``q = ⌈n/2ˢ⌉``
+    (``n ≤ 1``: ``s = 0``, ``q = 1``)."""
+    # ⌈log₂ n⌉ = 64 − (leading zeros of n − 1), without a loop.
+    bits = np.int64(64) - np.int64(leading_zeros(np.uint64(max(np.int64(n), np.int64(1)) - 1)))
+    s = bits // 2
+    q = max((np.int64(n) + (np.int64(1) << s) - 1) >> s, np.int64(1))
+    mask = (np.uint64(1) << np.uint64(s)) - np.uint64(1)
+    return np.uint64(s), mask, np.uint64(q)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def feistel_walk(i, n, bits, keys, tweak):  # pragma: no cover
-    """``π(i)`` for the keyed bijection of ``[0, n)`` (numba).
+def feistel_pass(x, s, mask, q, tweak, keys, rounds):  # pragma: no cover
+    """One application of ``rounds`` mixed-radix Feistel rounds to ``x = hi·2ˢ + lo``
+    (``lo < 2ˢ``, ``hi < q``) (numba).  Even rounds add the SplitMix64 finaliser of
+    ``(lo | tweak) ^ keys[r]``, reduced to ``[0, q)`` by a multiply-shift, to ``hi``
+    modulo ``q``; odd rounds add that of ``(hi | tweak) ^ keys[r]`` to ``lo`` modulo
+    ``2ˢ``.  Each round is a bijection of ``[0, 2ˢ·q)``.  With a compile-time ``rounds``
+    LLVM unrolls the loop, so that several permutations of a ray are independent
+    straight-line code that the processor overlaps."""
+    lo = x & mask
+    hi = x >> s
+    for r in range(rounds):
+        if r % 2 == 0:
+            f = mix64((lo | tweak) ^ keys[r])
+            hi += ((f >> np.uint64(32)) * q) >> np.uint64(32)
+            hi = hi - q if hi >= q else hi
+        else:
+            f = mix64((hi | tweak) ^ keys[r])
+            lo = (lo + f) & mask
+    return (hi << s) | lo
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def feistel_walk(i, n, s, mask, q, tweak, keys):  # pragma: no cover
+    """``π(i)`` for the keyed bijection of ``[0, n)`` (numba): :func:`feistel_pass` of
+    ``keys.size`` rounds, applied again while the value is ``≥ n``.
 
     Parameters
     ----------
@@ -69,74 +107,40 @@ def feistel_walk(i, n, bits, keys, tweak):  # pragma: no cover
         Index in ``[0, n)``.
     n : uint64
         Domain size.
-    bits : int64
-        ``⌈log₂ n⌉``.
-    keys : (R,) uint64 array
-        Round keys (``R`` even).
+    s, mask, q : uint64
+        The digits, from :func:`radix_setup`.
     tweak : uint64
-        Folded into every round (0, or e.g. a pixel index shifted above the half's bits).
+        Folded into every round (0, or e.g. a pixel index shifted above the digits' bits).
+    keys : (R,) uint64 array
+        Round keys.
     """
-    u = bits // 2
-    v = np.uint64(bits - u)
-    mask_u = (np.uint64(1) << np.uint64(u)) - np.uint64(1)
-    mask_v = (np.uint64(1) << v) - np.uint64(1)
-    x = i
-    while True:
-        x = feistel_pass(x, v, mask_u, mask_v, tweak, keys, keys.size)
-        if x < n:
-            return x
-
-
-@nb.njit(cache=True, nogil=True, inline="always")
-def feistel_pass(x, v, mask_u, mask_v, tweak, keys, rounds):  # pragma: no cover
-    """One application of ``rounds`` Feistel rounds to ``x`` (halves ``x >> v`` and
-    ``x & mask_v``; round ``r`` XORs the SplitMix64 finaliser of the other half, the tweak
-    and ``keys[r]`` into one half) (numba).  With a compile-time ``rounds`` (the strata's
-    :data:`STRATUM_ROUNDS`) LLVM unrolls the loop, so that several permutations of a ray
-    are independent straight-line code the processor overlaps."""
-    a = x >> v
-    b = x & mask_v
-    for r in range(rounds):
-        f = mix64((b | tweak) ^ keys[r])
-        if r % 2 == 0:
-            c = a ^ (f & mask_u)
-        else:
-            c = a ^ (f & mask_v)
-        a = b
-        b = c
-    return (a << v) | b
+    x = feistel_pass(i, s, mask, q, tweak, keys, keys.size)
+    while x >= n:
+        x = feistel_pass(x, s, mask, q, tweak, keys, keys.size)
+    return x
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
 def stratum_setup(n, pixel):  # pragma: no cover
-    """The constants of the stratum permutations of a pixel's ``n ≥ 2`` samples: the low
-    half's width ``v`` and the masks of the halves for ``b = ⌈log₂ n⌉`` bits, and the
-    tweak (the pixel index above the halves' bits) (numba)."""
-    bits = np.int64(0)
-    m = n - 1
-    while m > 0:
-        bits += 1
-        m >>= 1
-    u = bits // 2
-    v = bits - u
-    mask_u = (np.uint64(1) << np.uint64(u)) - np.uint64(1)
-    mask_v = (np.uint64(1) << np.uint64(v)) - np.uint64(1)
-    return np.uint64(v), mask_u, mask_v, np.uint64(pixel) << np.uint64(32)
+    """The constants of the stratum permutations of a pixel's ``n`` samples (numba):
+    :func:`radix_setup` and the tweak, the pixel index above the digits' 32 bits."""
+    s, mask, q = radix_setup(n)
+    return s, mask, q, np.uint64(pixel) << np.uint64(32)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def stratum_pass(x, v, mask_u, mask_v, tweak, keys):  # pragma: no cover
+def stratum_pass(x, s, mask, q, tweak, keys):  # pragma: no cover
     """:func:`feistel_pass` with the :data:`STRATUM_ROUNDS` rounds of a stratum
-    permutation (numba)."""
-    return feistel_pass(x, v, mask_u, mask_v, tweak, keys, STRATUM_ROUNDS)
+    permutation, a compile-time count (numba)."""
+    return feistel_pass(x, s, mask, q, tweak, keys, STRATUM_ROUNDS)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def stratum_finish(x, n, v, mask_u, mask_v, tweak, keys):  # pragma: no cover
+def stratum_finish(x, n, s, mask, q, tweak, keys):  # pragma: no cover
     """Cycle walking after the first :func:`stratum_pass` ``x``: applied again while
     ``x ≥ n`` (numba)."""
     while x >= np.uint64(n):
-        x = stratum_pass(x, v, mask_u, mask_v, tweak, keys)
+        x = stratum_pass(x, s, mask, q, tweak, keys)
     return np.int64(x)
 
 
@@ -157,9 +161,9 @@ def stratum(k, n, keys, pixel):  # pragma: no cover
     """
     if n <= 1:
         return k
-    v, mask_u, mask_v, tweak = stratum_setup(n, pixel)
-    x = stratum_pass(np.uint64(k), v, mask_u, mask_v, tweak, keys)
-    return stratum_finish(x, n, v, mask_u, mask_v, tweak, keys)
+    s, mask, q, tweak = stratum_setup(n, pixel)
+    x = stratum_pass(np.uint64(k), s, mask, q, tweak, keys)
+    return stratum_finish(x, n, s, mask, q, tweak, keys)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -192,10 +196,16 @@ def round_keys(seed: int, frame: int, purpose: int, dimension: int, rounds: int)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def permute_range(start, stop, n, bits, keys, out):  # pragma: no cover
+def permute_range(start, stop, n, keys, out):  # pragma: no cover
     """``out[j] = π(start + j)`` for the file positions ``start:stop`` (numba)."""
+    s, mask, q = radix_setup(n)
+    nn = np.uint64(n)
+    zero = np.uint64(0)
     for j in range(stop - start):
-        out[j] = feistel_walk(np.uint64(start + j), np.uint64(n), bits, keys, np.uint64(0))
+        x = feistel_pass(np.uint64(start + j), s, mask, q, zero, keys, FILE_ROUNDS)
+        while x >= nn:
+            x = feistel_pass(x, s, mask, q, zero, keys, FILE_ROUNDS)
+        out[j] = x
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,17 +228,12 @@ class FilePermutation:
         """The file order of a job's ``n`` rays."""
         return cls(int(n), round_keys(seed, frame, Purpose.ORDER, 0, FILE_ROUNDS))
 
-    @property
-    def bits(self) -> int:
-        """``⌈log₂ n⌉``."""
-        return _bits(self.n)
-
     def generation_index(self, start: int, stop: int) -> np.ndarray:
         """``π(i)`` for file positions ``start ≤ i < stop``, ``(stop − start,)`` uint64."""
         if not 0 <= start <= stop <= self.n:
             raise ValueError(f"file positions {start}:{stop} outside 0:{self.n}")
         out = np.empty(stop - start, np.uint64)
-        permute_range(start, stop, self.n, self.bits, self.keys, out)
+        permute_range(start, stop, self.n, self.keys, out)
         return out
 
 

@@ -268,7 +268,7 @@ class Rgb3Generator:
         rec, f32, i32 = record_views(stop - start)
         c = self._cells
         _rgb3_range(
-            start, stop, self.n_rays, self._order.bits, self._order.keys, c.starts, c.guide, c.bucket,
+            start, stop, self.n_rays, self._order.keys, c.starts, c.guide, c.bucket,
             self._counts3, self._coef3, self._wl3, self._geo, self._keys, self.nx, f32, i32,
         )  # fmt: skip
         return RayBatch.from_records(rec)
@@ -276,13 +276,13 @@ class Rgb3Generator:
 
 @nb.njit(cache=True, nogil=True)
 def _rgb3_range(
-    start, stop, n, bits, pkeys, starts, guide, bucket, counts3, coef3, wl3, geo, keys, nx, f32, i32
+    start, stop, n, pkeys, starts, guide, bucket, counts3, coef3, wl3, geo, keys, nx, f32, i32
 ):  # pragma: no cover
     m = stop - start
     # Three short loops rather than one long one: the cell look-ups of many rays are then
     # in flight at once (they miss the cache on large images), instead of one at a time.
     gen = np.empty(m, np.uint64)
-    permute_range(start, stop, n, bits, pkeys, gen)
+    permute_range(start, stop, n, pkeys, gen)
     # On a large image, look the cells up in the order of the generation index (nearly
     # sequential memory access); the result does not depend on the order.
     order = locality_order(gen, n) if starts.size > LOCALITY_CELLS else np.arange(m)

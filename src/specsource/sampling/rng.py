@@ -15,6 +15,12 @@ One round of ``mix(key + c·φ)`` is SplitMix64 itself (passes BigCrush as a str
 second round decorrelates streams whose keys differ by multiples of ``φ``.  The numba
 versions (:func:`mix64`, :func:`hash64`, :func:`uniform`) run inside the generation kernels;
 :func:`uniforms` is the same function for NumPy callers and tests.
+
+A spectral ray's five jitters come from one counter at a time (:func:`uniform5`): with
+``z = mix(k₀ ⊕ c·φ)``, the words ``w₀ = mix(z + c) = h(k₀, c)``, ``w₁ = mix(z ⊕ k₁)`` and
+``w₂ = mix(z ⊕ k₂)`` give five 32-bit uniforms (the halves of ``w₀`` and ``w₁``, the high
+half of ``w₂``): four mixes instead of ten, and 2⁻³² is far finer than the float32 the
+rays are written in.
 """
 
 from __future__ import annotations
@@ -34,7 +40,9 @@ __all__ = [
     "resolve_seed",
     "stream_key",
     "uniform",
+    "uniform5",
     "uniforms",
+    "uniforms5",
 ]
 
 _M64 = (1 << 64) - 1
@@ -115,6 +123,47 @@ def hash64(key, c):  # pragma: no cover - compiled
 def uniform(key, c):  # pragma: no cover - compiled
     """A uniform double in [0, 1) from ``hash64(key, c)`` (numba)."""
     return np.float64(hash64(key, c) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+_2M32 = 1.0 / 4294967296.0
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def uniform5(keys, c, five):  # pragma: no cover - compiled
+    """Five uniforms in [0, 1) of 32 bits each for counter ``c`` and ``keys[0:3]`` (numba):
+    the high and low halves of ``w₀ = h(keys[0], c)`` and of ``w₁ = mix(z ⊕ keys[1])``, and
+    the high half of ``w₂ = mix(z ⊕ keys[2])`` (0.0 unless ``five``), ``z = mix(keys[0] ⊕
+    c·φ)`` the inner mix of ``h``."""
+    z = mix64(keys[0] ^ (c * np.uint64(_PHI)))
+    w0 = mix64(z + c)
+    w1 = mix64(z ^ keys[1])
+    lo = np.uint64(0xFFFFFFFF)
+    top = np.uint64(32)
+    a = np.float64(w0 >> top) * _2M32
+    b = np.float64(w0 & lo) * _2M32
+    u1 = np.float64(w1 >> top) * _2M32
+    u2 = np.float64(w1 & lo) * _2M32
+    uw = np.float64(mix64(z ^ keys[2]) >> top) * _2M32 if five else 0.0
+    return a, b, u1, u2, uw
+
+
+@nb.njit(cache=True, nogil=True)
+def _uniforms5(keys, counters, out):  # pragma: no cover
+    for i in range(counters.size):
+        a, b, u1, u2, uw = uniform5(keys, np.uint64(counters[i]), True)
+        out[i, 0] = a
+        out[i, 1] = b
+        out[i, 2] = u1
+        out[i, 3] = u2
+        out[i, 4] = uw
+
+
+def uniforms5(keys: np.ndarray, counters: np.ndarray) -> np.ndarray:
+    """:func:`uniform5` of every counter (NumPy entry, for tests), ``(N, 5)`` float64."""
+    c = np.ascontiguousarray(counters, dtype=np.uint64).reshape(-1)
+    out = np.empty((c.size, 5))
+    _uniforms5(np.ascontiguousarray(keys, np.uint64), c, out)
+    return out
 
 
 @nb.njit(cache=True, nogil=True)

@@ -15,7 +15,8 @@ serial run.
 
 *Stratified* sampling (``sampler="stratified"``, a Latin hypercube per pixel): ray ``k``
 gets ``(σ_d(k) + ξ)/n_p`` in dimension ``d``, ``σ_d`` a keyed Feistel bijection of
-``[0, n_p)`` per pixel and dimension (:func:`~specsource.sampling.order.stratum`) — one
+``[0, n_p)`` per pixel and dimension (:func:`~specsource.sampling.order.stratum`, a
+mixed-radix Feistel network with cycle walking) — one
 ray in each of the ``n_p`` strata of every dimension, without a sort.  ``"random"``:
 independent uniforms.
 
@@ -76,7 +77,7 @@ from specsource.sampling.order import (
     stratum_pass,
     stratum_setup,
 )
-from specsource.sampling.rng import Purpose, hash64, mix64, stream_key, uniform, uniforms
+from specsource.sampling.rng import Purpose, hash64, mix64, stream_key, uniform, uniform5, uniforms
 
 __all__ = ["SpectralGenerator", "SpectralPlan", "iter_spectral_rays"]
 
@@ -352,7 +353,7 @@ class SpectralGenerator:
         gen = np.empty(m, np.uint64)
         pix = np.empty(m, np.int64)
         c = self._cells
-        _visit(start, stop, self.n_rays, self._order.bits, self._order.keys,
+        _visit(start, stop, self.n_rays, self._order.keys,
                c.starts, c.guide, c.bucket, pos, gen, pix)  # fmt: skip
         tmp, f32, i32 = record_views(m)
         if self._sigmoid is not None:
@@ -403,7 +404,6 @@ class SpectralGenerator:
             from specsource.spectra._colorimetry import cmfs_at
 
             f32[:, 6] = f32[:, 6] * (K_M * cmfs_at(lam)[:, 1])
-        f32[:, 7] = lam
 
 
 def _sigmoid_inputs(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -511,14 +511,14 @@ def _invert(cdf, grid, uw):  # pragma: no cover
 
 
 @nb.njit(cache=True, nogil=True)
-def _visit(start, stop, n, bits, pkeys, starts, guide, bucket, pos, gen, pix):  # pragma: no cover
+def _visit(start, stop, n, pkeys, starts, guide, bucket, pos, gen, pix):  # pragma: no cover
     """The rays of file positions ``start:stop`` in visit order (:func:`locality_order`:
     by generation index, so the rays of a pixel come together and its look-ups are nearly
     sequential): ray ``i`` is file position ``start + pos[i]``, generation index ``gen[i]``,
     in pixel ``pix[i]``.  Only the order of the work depends on it, never a result."""
     m = stop - start
     g = np.empty(m, np.uint64)
-    permute_range(start, stop, n, bits, pkeys, g)
+    permute_range(start, stop, n, pkeys, g)
     order = locality_order(g, n)
     for i in range(m):
         j = order[i]
@@ -555,30 +555,26 @@ def _continuous_ray(g, p, starts, nx, geo, jitter, strata, stratified):  # pragm
 @nb.njit(cache=True, nogil=True, inline="always")
 def _dims(g, k, n, p, jitter, strata, stratified, five):  # pragma: no cover
     """Dimensions 0–3 (and 4 if ``five``, else 0) of ray ``k`` of ``n`` in pixel ``p``:
-    ``(σ_d(k) + ξ_d)/n`` or ``ξ_d``.  The permutations' first passes are independent
+    ``(σ_d(k) + ξ_d)/n`` or ``ξ_d``, the jitters ``ξ`` from :func:`uniform5`.  The permutations' first passes are independent
     straight-line code (:func:`~specsource.sampling.order.stratum_pass`), which the
     processor overlaps; cycle walking follows."""
-    xa = uniform(jitter[0], g)
-    xb = uniform(jitter[1], g)
-    x1 = uniform(jitter[2], g)
-    x2 = uniform(jitter[3], g)
-    xw = uniform(jitter[4], g) if five else 0.0
+    xa, xb, x1, x2, xw = uniform5(jitter, g, five)
     if not stratified:
         return xa, xb, x1, x2, xw
     if n <= 1:
         return (k + xa) / n, (k + xb) / n, (k + x1) / n, (k + x2) / n, (k + xw) / n
-    v, mu, mv, tw = stratum_setup(n, p)
+    sh, mask, q, tw = stratum_setup(n, p)
     kk = np.uint64(k)
-    s0 = stratum_pass(kk, v, mu, mv, tw, strata[0])
-    s1 = stratum_pass(kk, v, mu, mv, tw, strata[1])
-    s2 = stratum_pass(kk, v, mu, mv, tw, strata[2])
-    s3 = stratum_pass(kk, v, mu, mv, tw, strata[3])
-    s4 = stratum_pass(kk, v, mu, mv, tw, strata[4]) if five else kk
-    s0 = stratum_finish(s0, n, v, mu, mv, tw, strata[0])
-    s1 = stratum_finish(s1, n, v, mu, mv, tw, strata[1])
-    s2 = stratum_finish(s2, n, v, mu, mv, tw, strata[2])
-    s3 = stratum_finish(s3, n, v, mu, mv, tw, strata[3])
-    s4 = stratum_finish(s4, n, v, mu, mv, tw, strata[4]) if five else k
+    s0 = stratum_pass(kk, sh, mask, q, tw, strata[0])
+    s1 = stratum_pass(kk, sh, mask, q, tw, strata[1])
+    s2 = stratum_pass(kk, sh, mask, q, tw, strata[2])
+    s3 = stratum_pass(kk, sh, mask, q, tw, strata[3])
+    s4 = stratum_pass(kk, sh, mask, q, tw, strata[4]) if five else kk
+    s0 = stratum_finish(s0, n, sh, mask, q, tw, strata[0])
+    s1 = stratum_finish(s1, n, sh, mask, q, tw, strata[1])
+    s2 = stratum_finish(s2, n, sh, mask, q, tw, strata[2])
+    s3 = stratum_finish(s3, n, sh, mask, q, tw, strata[3])
+    s4 = stratum_finish(s4, n, sh, mask, q, tw, strata[4]) if five else k
     return (s0 + xa) / n, (s1 + xb) / n, (s2 + x1) / n, (s3 + x2) / n, (s4 + xw) / n
 
 
