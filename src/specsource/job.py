@@ -674,10 +674,16 @@ class Job:
             directory=directory,
         )
 
+    def _pending_model(self) -> Any:
+        """The spectral model if its coefficient lookup is deferred and still to run, else
+        None."""
+        model: Any = self.model.model if self.model is not None else None
+        return model if getattr(model, "pending", False) else None
+
     def _pending_pixels(self) -> int:
         """Pixels whose coefficients are still to be looked up (0 when none are deferred)."""
-        model: Any = self.model.model if self.model is not None else None
-        return len(model) if getattr(model, "pending", False) else 0
+        model = self._pending_model()
+        return 0 if model is None else len(model)
 
     # -- rays -------------------------------------------------------------------------------
 
@@ -702,8 +708,8 @@ class Job:
     def _resolve_coefficients(self) -> None:
         """Run the model's deferred coefficient lookup (jakob2019: a plan needs only its
         integrals), timed as the ``coefficients`` stage."""
-        model: Any = self.model.model if self.model is not None else None
-        if getattr(model, "pending", False):
+        model = self._pending_model()
+        if model is not None:
             with self._stage("coefficients"):
                 model.resolve()
 

@@ -171,7 +171,14 @@ def test_the_stratum_passes_are_the_feistel_walk_and_the_five_dims_its_calls():
         for k in range(n):
             out[k, 0] = stratum(k, n, keys, pixel)
             out[k, 1] = feistel_walk(
-                np.uint64(k), np.uint64(n), s, mask, q, np.uint64(pixel) << np.uint64(32), keys
+                np.uint64(k),
+                np.uint64(n),
+                s,
+                mask,
+                q,
+                np.uint64(pixel) << np.uint64(32),
+                keys,
+                STRATUM_ROUNDS,
             )
 
     @nb.njit

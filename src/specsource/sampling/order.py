@@ -97,9 +97,9 @@ def feistel_pass(x, s, mask, q, tweak, keys, rounds):  # pragma: no cover
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def feistel_walk(i, n, s, mask, q, tweak, keys):  # pragma: no cover
+def feistel_walk(i, n, s, mask, q, tweak, keys, rounds):  # pragma: no cover
     """``π(i)`` for the keyed bijection of ``[0, n)`` (numba): :func:`feistel_pass` of
-    ``keys.size`` rounds, applied again while the value is ``≥ n``.
+    ``rounds`` rounds, applied again while the value is ``≥ n``.
 
     Parameters
     ----------
@@ -112,11 +112,14 @@ def feistel_walk(i, n, s, mask, q, tweak, keys):  # pragma: no cover
     tweak : uint64
         Folded into every round (0, or e.g. a pixel index shifted above the digits' bits).
     keys : (R,) uint64 array
-        Round keys.
+        Round keys, ``R ≥ rounds``.
+    rounds : int
+        A compile-time constant in the kernels (:data:`FILE_ROUNDS`, :data:`STRATUM_ROUNDS`),
+        so that the rounds unroll.
     """
-    x = feistel_pass(i, s, mask, q, tweak, keys, keys.size)
+    x = feistel_pass(i, s, mask, q, tweak, keys, rounds)
     while x >= n:
-        x = feistel_pass(x, s, mask, q, tweak, keys, keys.size)
+        x = feistel_pass(x, s, mask, q, tweak, keys, rounds)
     return x
 
 
@@ -162,8 +165,9 @@ def stratum(k, n, keys, pixel):  # pragma: no cover
     if n <= 1:
         return k
     s, mask, q, tweak = stratum_setup(n, pixel)
-    x = stratum_pass(np.uint64(k), s, mask, q, tweak, keys)
-    return stratum_finish(x, n, s, mask, q, tweak, keys)
+    return np.int64(
+        feistel_walk(np.uint64(k), np.uint64(n), s, mask, q, tweak, keys, STRATUM_ROUNDS)
+    )
 
 
 @nb.njit(cache=True, nogil=True)
@@ -202,10 +206,7 @@ def permute_range(start, stop, n, keys, out):  # pragma: no cover
     nn = np.uint64(n)
     zero = np.uint64(0)
     for j in range(stop - start):
-        x = feistel_pass(np.uint64(start + j), s, mask, q, zero, keys, FILE_ROUNDS)
-        while x >= nn:
-            x = feistel_pass(x, s, mask, q, zero, keys, FILE_ROUNDS)
-        out[j] = x
+        out[j] = feistel_walk(np.uint64(start + j), nn, s, mask, q, zero, keys, FILE_ROUNDS)
 
 
 @dataclass(frozen=True, eq=False)

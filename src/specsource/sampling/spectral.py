@@ -555,9 +555,10 @@ def _continuous_ray(g, p, starts, nx, geo, jitter, strata, stratified):  # pragm
 @nb.njit(cache=True, nogil=True, inline="always")
 def _dims(g, k, n, p, jitter, strata, stratified, five):  # pragma: no cover
     """Dimensions 0–3 (and 4 if ``five``, else 0) of ray ``k`` of ``n`` in pixel ``p``:
-    ``(σ_d(k) + ξ_d)/n`` or ``ξ_d``, the jitters ``ξ`` from :func:`uniform5`.  The permutations' first passes are independent
-    straight-line code (:func:`~specsource.sampling.order.stratum_pass`), which the
-    processor overlaps; cycle walking follows."""
+    ``(σ_d(k) + ξ_d)/n`` or ``ξ_d``, the jitters ``ξ`` from :func:`uniform5`.  The
+    permutations' first passes are independent straight-line code
+    (:func:`~specsource.sampling.order.stratum_pass`), which the processor overlaps; cycle
+    walking follows."""
     xa, xb, x1, x2, xw = uniform5(jitter, g, five)
     if not stratified:
         return xa, xb, x1, x2, xw
