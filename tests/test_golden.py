@@ -4,7 +4,8 @@ The hashes were taken before the staged-pipeline refactor (issue 10) and retaken
 generation became partition-free (counter-based random numbers and a Feistel file order) and
 when the per-pixel model became float32 with table-based pixel power, and again when the
 file order and the strata became mixed-radix Feistel networks and a spectral ray's five
-jitters came from one hash (docs/changelog.md); a
+jitters came from one hash, and when the basis methods' spectra stopped going through BLAS
+(docs/changelog.md); a
 change that alters any of them changes what users get for a fixed seed and must say so in
 docs/changelog.md.
 """
@@ -84,9 +85,9 @@ GOLDEN: dict[str, str] = {
     "spectral-auto-lighttools": "11a2eeb2c312d3fa411c2d6e89d6e4fb6601421268425becf3b569eeecbafedc",
     "spectral-bands-tm25": "51f406cce702c301cb935c20f7bcc99e36b9e0deed08feddc713e6a9758164ef",
     "spectral-continuous-zemax": "fe29276a1f72699e5fd04a0de4a6b4984cb40095a8dd673679ae25db27846867",
-    "spectral-otsu-rect-zemax": "af3fee29b1f67b2e5b565db7a873392696cdb32dabfcdeb3b9e5ff5d50bcbda1",
-    "spectral-photometric-tracepro": "c475368067e4a7b3a91ba40e91ce5249c0c45d7c94f660aa82058a92a54d1272",
-    "spectral-reflectance-npy": "8d41441871a67b94c27d530c4f7f802bcf361ebb1eaa473601127b2016dfa530",
+    "spectral-otsu-rect-zemax": "67dc4a285166aa62abd8bb6646f7f949f96798543384632b8b43e6af75a0d770",
+    "spectral-photometric-tracepro": "c28db4f648edfceb8860d16cc4df149402947e4283de23be4fc718b3247d5c2d",
+    "spectral-reflectance-npy": "07e9423df9e7026a96f9d9076211c50017d92056da003db0f316a1cb27ab16eb",
 }
 
 
@@ -103,7 +104,7 @@ def test_convert_bytes_unchanged(name, cli, tmp_path, monkeypatch):
     out = tmp_path / f"out{suffix}"
     r = cli("convert", example_png, "-o", out, "-q", *args)
     assert r.code == 0, r.err
-    assert _sha(out) == GOLDEN[name]
+    assert _sha(out) == GOLDEN[name], _sha(out)
 
 
 def test_spectral_exr_bytes_unchanged(cli, tmp_path, example_png):

@@ -73,23 +73,55 @@ def test_rays_of_a_file_prefix_are_spread_over_the_image():
     assert stats.chisquare(observed, expected / expected.sum() * observed.sum()).pvalue > 1e-3
 
 
-@pytest.mark.parametrize("bands", [None, 8])
-def test_tables_per_range_give_the_bytes_of_whole_image_tables(bands, monkeypatch):
+def _spectral_exr(path: Path) -> Path:
+    """A 40 × 30 Fichet 2021 spectral EXR of smooth random spectra on 16 samples."""
+    import OpenImageIO as oiio
+
+    wl = np.linspace(380.0, 780.0, 16)
+    rng = np.random.default_rng(2)
+    base = rng.uniform(0.01, 1.0, (30, 40, 1)) * (
+        1.0 + np.sin(wl / rng.uniform(30, 90, (30, 40, 1)))
+    )
+    spec = oiio.ImageSpec(40, 30, wl.size, "float")
+    spec.channelnames = tuple(f"S0.{str(float(w)).replace('.', ',')}nm" for w in wl)
+    spec.attribute("spectralLayoutVersion", "1.0")
+    spec.attribute("emissiveUnits", "W.m^-2.sr^-1")
+    out = oiio.ImageOutput.create(str(path))
+    assert out.open(str(path), spec) and out.write_image(np.float32(base)) and out.close()
+    return path
+
+
+#: name → (options, measured input): every model whose per-pixel tables can be built per range
+TABLE_CASES = {
+    "mallett2019": ({"method": "mallett2019"}, False),  # jakob2019's CDFs are per ray: no table
+    "smits1999": ({"method": "smits1999", "interpretation": "reflectance"}, False),
+    "otsu2018": ({"method": "otsu2018", "interpretation": "reflectance"}, False),
+    "bands": ({"bands": 8}, False),
+    "measured": ({}, True),
+    "measured-bands": ({"bands": 8}, True),
+}
+
+
+@pytest.mark.parametrize("case", sorted(TABLE_CASES))
+def test_tables_per_range_give_the_bytes_of_whole_image_tables(case, monkeypatch, tmp_path):
     """Images whose per-pixel tables do not fit the budget build them per range: same rays,
-    same colour report."""
+    same colour report (the models' spectra of a pixel do not depend on the other pixels
+    of a range)."""
     import specsource.sampling.spectral as spectral
 
-    # continuous: mallett2019, whose CDFs are tables (jakob2019's are built per ray, no table)
-    mode = {"bands": bands} if bands else {"method": "mallett2019"}
+    mode, measured = TABLE_CASES[case]
+    bands = "bands" in mode
+    image = _spectral_exr(tmp_path / "cube.exr") if measured else EXAMPLE
     options = {"rays": 6000, "seed": 4, "chunk_rays": 1000, **mode}
-    cached = specsource.plan(EXAMPLE, **options)
+    cached = specsource.plan(image, **options)
+    assert cached._generator._cache
     whole = _bytes(cached.rays())
     monkeypatch.setattr(spectral, "TABLE_BUDGET_BYTES", 0)
-    job = specsource.plan(EXAMPLE, **options)
+    job = specsource.plan(image, **options)
     assert not job._generator._cache
     assert _bytes(job.rays()) == whole
     monkeypatch.setattr(spectral, "RANGE_TABLE_RAYS", 333)  # a range's tables in steps
-    job = specsource.plan(EXAMPLE, **options)
+    job = specsource.plan(image, **options)
     assert _bytes(job.rays()) == whole
     if bands:
         assert job.allocation.match == cached.allocation.match

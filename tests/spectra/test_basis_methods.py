@@ -129,3 +129,49 @@ def test_otsu_warns_near_black_and_zero_black():
         warnings.simplefilter("error")
         upsample(rgb[2:], "otsu2018", mode="reflectance")
         upsample(rgb, "otsu2018", mode="reflectance", near_black_Y=0.0)
+
+
+# --------------------------------------------------------------------------
+# All three: a pixel's spectrum does not depend on the pixels evaluated with it
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize(
+    "method,mode",
+    [("mallett2019", "emission"), ("smits1999", "reflectance"), ("otsu2018", "reflectance")],
+)
+def test_basis_spectra_of_any_subset_are_those_of_the_whole_image(method, mode, dtype, grid17):
+    """BLAS rounds a row of ``weights @ basis`` differently by the number of rows; the
+    spectra (and so the bytes of a range of rays) must not."""
+    rgb = 0.05 + 0.9 * grid17[:1500]
+    model = upsample_coefficients(rgb, method, mode=mode, dtype=dtype)
+    wl = np.arange(380.0, 781.0, 5.0)
+    whole = model.evaluate(wl)
+    assert whole.dtype == dtype
+    # the closed form in float64: Σ_k w_k B_k(λ), the basis interpolated linearly
+    basis = np.stack(
+        [[np.interp(wl, model.basis_wavelengths_nm, b) for b in ks] for ks in model.basis]
+    )
+    cl = np.zeros(len(rgb), int) if model.cluster is None else model.cluster
+    ref = np.einsum("nk,nkm->nm", np.float64(model.weights), basis[cl])
+    if model.illuminant is not None or model.radiance_scale != 1.0:
+        ref = ref * model._factor(wl)
+    tol = 4e-7 if dtype == np.float32 else 1e-14
+    np.testing.assert_allclose(whole, ref, rtol=tol, atol=tol * np.abs(ref).max())
+    rng = np.random.default_rng(3)
+    lam = rng.uniform(380.0, 780.0, 4000)
+    pix = rng.integers(0, len(rgb), 4000)
+    pairs = model.evaluate_at(lam, pix)
+    for n in (1, 2, 3, 7, 16, 333, 1499):
+        sub = np.sort(rng.choice(len(rgb), n, replace=False))
+        np.testing.assert_array_equal(model.evaluate(wl, index=sub), whole[sub])
+        np.testing.assert_array_equal(model.evaluate_at(lam[:n], pix[:n]), pairs[:n])
+    np.testing.assert_array_equal(model.evaluate(wl, index=slice(3, 900, 7)), whole[3:900:7])
+    np.testing.assert_array_equal(model.evaluate(wl, index=slice(10, 20)), whole[10:20])
+    # the pairs are the dense spectra where λ is a grid wavelength
+    on = wl[rng.integers(0, wl.size, 4000)]
+    np.testing.assert_allclose(
+        model.evaluate_at(on, pix),
+        whole[pix, np.searchsorted(wl, on)],
+        rtol=tol,
+        atol=tol * np.abs(ref).max(),
+    )

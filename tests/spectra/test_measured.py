@@ -116,3 +116,26 @@ def test_reflectance_times_illuminant():
         np.ones((1, UNEVEN.size), np.float32), UNEVEN, radiance_scale=scale, illuminant="D65"
     )
     assert white.xyz(index=[0])[0, 1] * K_M_LM_PER_W == pytest.approx(100.0, rel=2e-3)
+
+
+@pytest.mark.parametrize("budget", [1 << 30, 0])
+def test_a_pixels_spectrum_does_not_depend_on_the_pixels_evaluated_with_it(budget):
+    """Linear interpolation between the file's samples, rounded once to float32, the same
+    for any subset of pixels (a BLAS product with the hat matrix rounded a row by the
+    number of rows, and a range's rays by how the range was split)."""
+    v = _values(1500, seed=5)
+    m = _model(v, UNEVEN, budget=budget, radiance_scale=0.37, illuminant="D65")
+    g = np.concatenate([np.arange(370.0, 790.0, 1.0), [550.25, 380.0, 780.0]])
+    whole = m.evaluate(g, index=np.arange(1500))
+    assert whole.dtype == np.float32
+    f = 0.37 * illuminant_spd("D65", g)
+    inside = (g >= UNEVEN[0]) & (g <= UNEVEN[-1])
+    ref = np.array([np.where(inside, np.interp(g, UNEVEN, r), 0.0) for r in np.float64(v)]) * f
+    np.testing.assert_array_equal(whole, ref.astype(np.float32))  # one rounding
+    rng = np.random.default_rng(1)
+    for n in (1, 2, 3, 5, 16, 333, 1499):
+        sub = rng.choice(1500, n, replace=False)
+        np.testing.assert_array_equal(m.evaluate(g, index=sub), whole[sub])
+    one = _model(v[:, :1], UNEVEN[5:6])  # a single sample: defined at its wavelength only
+    got = one.evaluate([549.0, 550.0, 551.0], index=[0, 1])
+    np.testing.assert_array_equal(got, [[0.0, v[0, 0], 0.0], [0.0, v[1, 0], 0.0]])

@@ -35,11 +35,11 @@ from specsource._lazy import lazy_exports
 if TYPE_CHECKING:
     from specsource.spectra._base import (
         MODES,
-        BasisCoefficients,
         SpectralCoefficients,
         UpsampleMethod,
         UpsampleReport,
     )
+    from specsource.spectra._basis_model import BasisCoefficients
     from specsource.spectra._colorimetry import (
         DEFAULT_WAVELENGTHS_NM,
         K_M_LM_PER_W,
@@ -88,7 +88,7 @@ __all__ = [
 ]
 
 _LAZY = {
-    "BasisCoefficients": "specsource.spectra._base",
+    "BasisCoefficients": "specsource.spectra._basis_model",
     "DEFAULT_WAVELENGTHS_NM": "specsource.spectra._colorimetry",
     "Jakob2019Table": "specsource.spectra.jakob2019",
     "K_M_LM_PER_W": "specsource.spectra._colorimetry",

@@ -22,6 +22,12 @@ Kernels
 :func:`sigmoid_sums`
     ``scale · Σ_m S(t_m; c) · W[m, k]``: weighted sums of each spectrum (integrals,
     XYZ) without forming the spectra.
+:func:`basis_fill`, :func:`basis_pairs`, :func:`hat_fill`
+    Spectra of basis-weight models (``Σ_k w_k B_k(λ)``) on a grid and per ray, each
+    value's sum in a fixed order, so that a pixel's spectrum does not depend on which
+    other pixels are evaluated with it (the measured spectra's linear interpolation
+    likewise, two samples a wavelength); BLAS's ``matmul`` rounds a row differently by
+    the number of rows, and the bytes of a range would depend on how it was split.
 """
 
 from __future__ import annotations
@@ -36,7 +42,16 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["jakob_lookup", "rgb_summary", "sigmoid_fill", "sigmoid_node_sums", "sigmoid_sums"]
+__all__ = [
+    "basis_fill",
+    "basis_pairs",
+    "hat_fill",
+    "jakob_lookup",
+    "rgb_summary",
+    "sigmoid_fill",
+    "sigmoid_node_sums",
+    "sigmoid_sums",
+]
 
 # error_model="numpy": no check before each division (none of these can divide by zero on
 # valid input: the divisors are a pixel's positive maximum or √(x² + 1) ≥ 1), so the loops
@@ -655,3 +670,131 @@ def sigmoid_node_sums(
                 out[p, K + 3 * k] = g0
                 out[p, K + 3 * k + 1] = g1
                 out[p, K + 3 * k + 2] = g2
+
+
+@_jit
+def basis_fill(
+    weights: np.ndarray,
+    index: np.ndarray,
+    basis: np.ndarray,
+    cluster: np.ndarray,
+    out: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """Dense spectra ``Σ_k weights[p, k] · basis[c_p, k, :]`` of pixels ``index``.
+
+    Each value is ``((w₀B₀ + w₁B₁) + w₂B₂) + …`` in the dtype of ``out``: the same
+    arithmetic for a pixel whichever pixels are evaluated with it.
+
+    Parameters
+    ----------
+    weights : (n, K) ndarray
+        In the dtype of ``out``.
+    index : (k,) int64 ndarray
+        Pixels (rows of ``weights``); empty or ``index[0] < 0``: rows ``0..k-1``.
+    basis : (C, K, m) ndarray
+        The basis (times any factor) on the grid, in the dtype of ``out``.
+    cluster : (n,) int ndarray
+        Each pixel's basis set; empty: set 0 for all.
+    out : (k, m) ndarray
+    """
+    n = out.shape[0]
+    M = out.shape[1]
+    K = weights.shape[1]
+    all_rows = index.shape[0] == 0 or index[0] < 0
+    one_set = cluster.shape[0] == 0
+    nb = (n + 255) // 256
+    for b in numba.prange(nb):
+        for p in range(b * 256, min(n, (b + 1) * 256)):
+            row = p if all_rows else index[p]
+            c = 0 if one_set else cluster[row]
+            o = out[p]
+            w0 = weights[row, 0]
+            for q in range(M):
+                o[q] = w0 * basis[c, 0, q]
+            for k in range(1, K):
+                wk = weights[row, k]
+                for q in range(M):
+                    o[q] += wk * basis[c, k, q]
+
+
+@_jit
+def basis_pairs(
+    wavelengths_nm: np.ndarray,
+    index: np.ndarray,
+    weights: np.ndarray,
+    basis_nm: np.ndarray,
+    basis: np.ndarray,
+    cluster: np.ndarray,
+    out: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """``Σ_k weights[i_r, k] · B_k(λ_r)`` for pairs ``(λ_r, i_r)``, in float64.
+
+    ``B_k`` interpolates the basis linearly between its samples and holds it constant
+    beyond them; the sum runs over ``k`` in order.
+
+    Parameters
+    ----------
+    wavelengths_nm : (r,) float64 ndarray
+    index : (r,) int64 ndarray
+        Pixel of each pair.
+    weights : (n, K) ndarray
+    basis_nm : (q,) float64 ndarray
+        Increasing sample wavelengths of the basis.
+    basis : (C, K, q) ndarray
+    cluster : (n,) int ndarray
+        Each pixel's basis set; empty: set 0 for all.
+    out : (r,) float64 ndarray
+    """
+    r = wavelengths_nm.shape[0]
+    q = basis_nm.shape[0]
+    K = weights.shape[1]
+    one_set = cluster.shape[0] == 0
+    nb = (r + 4095) // 4096
+    for b in numba.prange(nb):
+        for i in range(b * 4096, min(r, (b + 1) * 4096)):
+            wl = wavelengths_nm[i]
+            j = np.searchsorted(basis_nm, wl, side="right") - 1
+            j = min(max(j, 0), q - 2)
+            t = (wl - basis_nm[j]) / (basis_nm[j + 1] - basis_nm[j])
+            t = min(max(t, 0.0), 1.0)
+            row = index[i]
+            c = 0 if one_set else cluster[row]
+            acc = 0.0
+            for k in range(K):
+                v = (1.0 - t) * np.float64(basis[c, k, j]) + t * np.float64(basis[c, k, j + 1])
+                acc += np.float64(weights[row, k]) * v
+            out[i] = acc
+
+
+@_jit
+def hat_fill(
+    rows: np.ndarray, lo: np.ndarray, a: np.ndarray, b: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """``out[p, q] = a[q] · rows[p, lo[q]] + b[q] · rows[p, lo[q] + 1]`` in float64, rounded
+    once to the dtype of ``out``: linear interpolation between a spectrum's samples (the two
+    non-zero hats at each wavelength), the same for a pixel whatever rows come with it.
+
+    Parameters
+    ----------
+    rows : (n, K) ndarray
+        Sampled spectra.
+    lo : (m,) int64 ndarray
+        The lower sample of each wavelength (``lo + 1 < K`` wherever ``b`` is non-zero).
+    a, b : (m,) float64 ndarray
+        The two hats' values times any factor (zero outside the samples).
+    out : (n, m) ndarray
+    """
+    n = out.shape[0]
+    M = out.shape[1]
+    K = rows.shape[1]
+    nb = (n + 255) // 256
+    for blk in numba.prange(nb):
+        for p in range(blk * 256, min(n, (blk + 1) * 256)):
+            r = rows[p]
+            o = out[p]
+            for q in range(M):
+                j = lo[q]
+                v = a[q] * np.float64(r[j])
+                if j + 1 < K:
+                    v += b[q] * np.float64(r[j + 1])
+                o[q] = v

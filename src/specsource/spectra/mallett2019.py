@@ -27,7 +27,8 @@ import numpy as np
 import numpy.typing as npt
 
 from specsource.colourspace._colour import import_colour
-from specsource.spectra._base import MODES, BasisCoefficients, UpsampleMethod, begin_request
+from specsource.spectra._base import MODES, UpsampleMethod, begin_request
+from specsource.spectra._basis_model import BasisCoefficients
 
 __all__ = ["MALLETT2019", "mallett2019_basis", "upsample_mallett2019"]
 

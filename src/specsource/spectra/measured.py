@@ -329,11 +329,29 @@ class MeasuredSpectra:
         """
         wl = check_wavelengths(wavelengths_nm).reshape(-1)
         idx, shape = self._index(index)
-        weights = (hat_matrix(self.wavelengths_nm, wl) * self.factor(wl)[:, None]).T
-        w32 = np.ascontiguousarray(weights, np.float32)  # (K, m)
+        # The two hats at each wavelength (a compiled sum, not a BLAS product with the
+        # hat matrix: its rounding of a row would depend on the number of rows).
+        from specsource.spectra._kernels import hat_fill
+
+        x = self.wavelengths_nm
+        f = np.asarray(self.factor(wl), np.float64)
+        lo = np.zeros(wl.size, np.int64)
+        a = np.zeros(wl.size)
+        b = np.zeros(wl.size)
+        if x.size == 1:
+            a[wl == x[0]] = 1.0
+        else:
+            j = np.clip(np.searchsorted(x, wl, side="right") - 1, 0, x.size - 2)
+            t = (wl - x[j]) / (x[j + 1] - x[j])
+            inside = (wl >= x[0]) & (wl <= x[-1])
+            lo[:] = j
+            a[inside] = 1.0 - t[inside]
+            b[inside] = t[inside]
+        a *= f
+        b *= f
         out = np.empty((idx.size, wl.size), np.float32)
-        for a, rows in self.store.blocks(idx):
-            np.matmul(rows, w32, out=out[a : a + len(rows)])
+        for start, rows in self.store.blocks(idx):
+            hat_fill(np.ascontiguousarray(rows), lo, a, b, out[start : start + len(rows)])
         return out.reshape(*shape, wl.size)
 
     def evaluate_at(self, wavelengths_nm: npt.ArrayLike, index: npt.ArrayLike) -> np.ndarray:

@@ -36,7 +36,8 @@ import numpy.typing as npt
 
 from specsource.colourspace._colour import import_colour
 from specsource.errors import OptionError, SpecsourceError, SpecsourceWarning
-from specsource.spectra._base import BasisCoefficients, UpsampleMethod, begin_request, native_range
+from specsource.spectra._base import UpsampleMethod, begin_request
+from specsource.spectra._basis_model import BasisCoefficients, native_range
 from specsource.spectra._colorimetry import quiet_colour
 
 __all__ = [

@@ -22,13 +22,8 @@ import numpy as np
 import numpy.typing as npt
 
 from specsource.colourspace._colour import import_colour
-from specsource.spectra._base import (
-    MODES,
-    BasisCoefficients,
-    UpsampleMethod,
-    begin_request,
-    native_range,
-)
+from specsource.spectra._base import MODES, UpsampleMethod, begin_request
+from specsource.spectra._basis_model import BasisCoefficients, native_range
 
 __all__ = [
     "SMITS1999",
