@@ -458,7 +458,9 @@ def _convert(
             assert alpha01 is not None
             values = _unpremultiply(values, alpha01)
         if transfer.is_linear:
-            lin = np.array(values, dtype=np.float32, copy=True)
+            # a copy only where ``values`` is still the decoded array (float32 input): a
+            # half-float frame's conversion is already new memory, the later steps' own
+            lin = values.copy() if np.may_share_memory(values, colour) else values
         else:
             lin = transfer.decode_channels(values).astype(np.float32)
     if grey:

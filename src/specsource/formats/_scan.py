@@ -16,6 +16,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+import specsource._numba_cache  # noqa: F401 - before the kernels: their cache stamps
+
 __all__ = ["N_STATS", "pack_table", "scan_normalise", "scan_pack"]
 
 #: Bounds gathered by :func:`scan_normalise`: x, y, z low, x, y, z high, λ low, λ high.

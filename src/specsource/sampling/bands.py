@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+import specsource._numba_cache  # noqa: F401 - before the kernels: their cache stamps
+
 __all__ = ["Bands", "MatchReport", "integrate_bands", "uniform_bands", "xyz_matched_weights"]
 
 #: Compiled solve: a pixel whose Jacobi-scaled system has a Cholesky pivot below this (near

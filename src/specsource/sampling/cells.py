@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+import specsource._numba_cache  # noqa: F401 - before the kernels: their cache stamps
+
 __all__ = ["CellIndex", "find_cell"]
 
 

@@ -18,6 +18,7 @@ import numba as nb
 import numpy as np
 import numpy.typing as npt
 
+import specsource._numba_cache  # noqa: F401 - before the kernels: their cache stamps
 from specsource.geometry import Scene, Target
 from specsource.parallel.threads import map_ranges
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+import specsource._numba_cache  # noqa: F401 - before the kernels: their cache stamps
 from specsource.geometry import Scene, Target
 from specsource.rays import RAY_DTYPE
 

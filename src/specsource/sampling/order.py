@@ -32,6 +32,7 @@ import numba as nb
 import numpy as np
 from numba.cpython.unsafe.numbers import leading_zeros
 
+import specsource._numba_cache  # noqa: F401 - before the kernels: their cache stamps
 from specsource.parallel.threads import ordered_map
 from specsource.rays import RayBatch
 from specsource.sampling.rng import Purpose, mix64, stream_key

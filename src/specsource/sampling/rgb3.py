@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+import specsource._numba_cache  # noqa: F401 - before the kernels: their cache stamps
 from specsource.geometry import Scene, Target
 from specsource.parallel.threads import map_ranges
 from specsource.rays import RayBatch

@@ -30,6 +30,7 @@ from enum import IntEnum
 import numba as nb
 import numpy as np
 
+import specsource._numba_cache  # noqa: F401 - before the kernels: their cache stamps
 from specsource.sampling.seed import resolve_seed
 
 __all__ = [

@@ -59,6 +59,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+import specsource._numba_cache  # noqa: F401 - before the kernels: their cache stamps
 from specsource.geometry import Scene, Target
 from specsource.rays import RayBatch
 from specsource.sampling.bands import Bands, MatchReport, integrate_bands, xyz_matched_weights

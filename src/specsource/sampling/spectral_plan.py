@@ -11,6 +11,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+import specsource._numba_cache  # noqa: F401 - before the kernels: their cache stamps
 from specsource.geometry import Scene, Target
 from specsource.parallel.threads import map_ranges
 from specsource.sampling.auto_bands import AutoBands, choose_bands

@@ -42,6 +42,8 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+import specsource._numba_cache  # noqa: F401 - before the kernels: their cache stamps
+
 __all__ = [
     "basis_fill",
     "basis_pairs",

@@ -100,8 +100,17 @@ def upsample_image(
     from specsource.spectra.upsampling import upsample_coefficients
 
     mask = np.asarray(mask, bool)
-    flat = np.array(np.asarray(rgb).reshape(-1, 3), np.float32)  # float32: 12 B a pixel
-    flat[~mask.reshape(-1)] = 0.0
+    src = np.asarray(rgb).reshape(-1, 3)
+    if (
+        src.dtype == np.float32
+        and src.flags.c_contiguous
+        and options.interpretation != "reflectance"
+        and mask.all()
+    ):
+        flat = src.view()  # nothing to zero or clip: the caller's array, shared read-only
+    else:
+        flat = np.array(src, np.float32)  # float32: 12 B a pixel
+        flat[~mask.reshape(-1)] = 0.0
     clipped = 0
     kwargs: dict[str, Any] = {}
     if options.refine:
