@@ -81,3 +81,57 @@ def test_sequence_frames_do_not_depend_on_the_others(tmp_path, exr_sequence):
     assert [o.spec.output.name for o in alone] == ["r_1004.npy"]
     assert sha(tmp_path / "all" / "r_1004.npy") == sha(tmp_path / "one" / "r_1004.npy")
     assert sha(tmp_path / "all" / "r_1004.npy") != sha(tmp_path / "all" / "r_1005.npy")
+
+
+def test_every_worker_is_counted_beyond_five():
+    """The frames in flight are sized by the workers: all of them (``scheduler_info()``
+    listed only five in some distributed releases)."""
+    distributed = pytest.importorskip("distributed")
+    from specsource.scale.scheduler import n_workers
+
+    with (
+        distributed.LocalCluster(
+            processes=False, n_workers=7, threads_per_worker=1, dashboard_address=":0",
+            silence_logs=50,
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):  # fmt: skip
+        client.wait_for_workers(7)
+        assert n_workers(client) == 7
+
+
+def test_the_frames_in_flight_follow_the_workers_as_they_come(tmp_path, exr_sequence, monkeypatch):
+    """The workers are counted again while frames wait (a cluster that grows gets more
+    frames at once); the files are those of the serial conversion."""
+    distributed = pytest.importorskip("distributed")
+    import specsource.scale.run as run
+    from specsource.scale import frame_specs
+
+    counts = []
+
+    def growing(client):
+        counts.append(len(client.nthreads()))
+        return 1 if len(counts) == 1 else 3  # one worker at first, then three
+
+    monkeypatch.setattr(run, "n_workers", growing)
+    monkeypatch.setattr(run, "WORKER_RECOUNT_S", 0.0)
+    cfg = build_config({"rays": 1500, "seed": 9, "chunk-rays": 250})
+    pattern = str(exr_sequence / "render.%04d.exr")
+    (tmp_path / "serial").mkdir()
+    (tmp_path / "dask").mkdir()
+    convert_frames(frame_specs(pattern, tmp_path / "serial" / "r.npy"), cfg)
+    with (
+        distributed.LocalCluster(
+            processes=False, n_workers=2, threads_per_worker=1, dashboard_address=":0",
+            silence_logs=50,
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):  # fmt: skip
+        got = convert_frames(
+            frame_specs(pattern, tmp_path / "dask" / "r.npy"), cfg, scheduler=client,
+            task_rays=500,
+        )  # fmt: skip
+    assert [o.result.frame for o in got] == [1001, 1002, 1003, 1004, 1005]
+    assert len(counts) >= 2 and set(counts) == {2}  # counted again, every worker each time
+    for n in range(1001, 1006):
+        assert sha(tmp_path / "dask" / f"r_{n}.npy") == sha(tmp_path / "serial" / f"r_{n}.npy")

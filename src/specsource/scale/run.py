@@ -59,6 +59,10 @@ __all__ = [
 #: Rays per range task by default (``--task-rays``), rounded up to whole chunks.
 DEFAULT_TASK_RAYS = 10_000_000
 
+#: Seconds between counts of a cluster's workers while frames wait to start (the frames in
+#: flight are two per worker).
+WORKER_RECOUNT_S = 1.0
+
 
 @dataclass(frozen=True)
 class FrameOutcome:
@@ -299,14 +303,20 @@ class _Run:
         from distributed import as_completed
 
         token = uuid.uuid4().hex[:12]
-        window = max(2, 2 * n_workers(client))
         queue = list(enumerate(self.frames))[::-1]
         live: dict[int, _Frame] = {}
         owner: dict[str, tuple[int, str, int]] = {}  # future key -> (frame index, kind, range)
         ac = as_completed()
 
+        counted = [-float("inf"), 2]  # when the workers were last counted, and the window
+
         def start_next() -> None:
-            while queue and len(live) < window:
+            # Two frames in flight per worker, the workers counted again at most every
+            # WORKER_RECOUNT_S (an adaptive or batch-queue cluster gains them as it runs).
+            now = time.perf_counter()
+            if queue and now - counted[0] >= WORKER_RECOUNT_S:
+                counted[:] = [now, max(2, 2 * n_workers(client))]
+            while queue and len(live) < counted[1]:
                 index, spec = queue.pop()
                 fr = _Frame(index, spec, self.fmts[index], time.perf_counter())
                 fr.plan = client.submit(

@@ -155,8 +155,11 @@ def connect(scheduler: Scheduler, *, announce: bool = True) -> Iterator[Any]:
 
 
 def n_workers(client: Any) -> int:
-    """Workers the client's scheduler has now (at least 1)."""
+    """Workers the client's scheduler has now (at least 1).
+
+    ``Client.nthreads()`` lists every worker; ``scheduler_info()`` listed only the first 5
+    in some distributed releases (its ``n_workers=5`` default)."""
     try:
-        return max(1, len(client.scheduler_info().get("workers", {})))
+        return max(1, len(client.nthreads()))
     except Exception:  # pragma: no cover - a scheduler that cannot say
         return 1
