@@ -422,6 +422,9 @@ def _sigmoid_inputs(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray] | N
 
 #: Pixel CDFs a sigmoid generator keeps (per range, direct-mapped by pixel index).
 CDF_SLOTS = 256
+#: Rays per block of the kernels' stratum passes (:func:`_first_passes`): the block's
+#: first passes are one loop per dimension across its rays, which LLVM vectorises.
+STRATA_BLOCK = 512
 #: The 1 nm table of a sigmoid model's factor covers these wavelengths (the models' domain).
 FACTOR_START_NM, FACTOR_STOP_NM = 360.0, 830.0
 
@@ -474,23 +477,27 @@ def _continuous_sigmoid(
     fn = np.empty(m)
     for c in range(m):
         fn[c] = _factor_at(factor, grid[c])
-    for j in range(gen.size):
-        p = pix[j]
-        n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
-            gen[j], p, starts, nx, geo, jitter, strata, stratified
-        )
-        slot = p % CDF_SLOTS
-        cdf = cache[slot]
-        if tag[slot] != p:  # the pixel's CDF
-            tag[slot] = p
-            _sigmoid_nodes(np.float64(coef[p, 0]), np.float64(coef[p, 1]),
-                           np.float64(coef[p, 2]), np.float64(scale[p]), tn, fn, val)  # fmt: skip
-            _cdf_of(val, grid, floor, cdf)
-        wl, h, width = _invert(cdf, grid, uw)
-        lam[j] = wl
-        value = _sigmoid_value(coef, scale, factor, p, wl)
-        store_record(f32, i32, j, y0, y1, y2, d0, d1, d2, gw * h / (width * n) * value * area, wl,
-               row, col)  # fmt: skip
+    buf = _block_buffers()
+    for j0 in range(0, gen.size, STRATA_BLOCK):
+        if stratified:
+            _first_passes(gen, pix, starts, strata, j0, 5, buf)
+        for j in range(j0, min(gen.size, j0 + STRATA_BLOCK)):
+            p = pix[j]
+            n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
+                buf, j - j0, gen[j], p, starts, nx, geo, jitter, strata, stratified
+            )
+            slot = p % CDF_SLOTS
+            cdf = cache[slot]
+            if tag[slot] != p:  # the pixel's CDF
+                tag[slot] = p
+                _sigmoid_nodes(np.float64(coef[p, 0]), np.float64(coef[p, 1]),
+                               np.float64(coef[p, 2]), np.float64(scale[p]), tn, fn, val)  # fmt: skip
+                _cdf_of(val, grid, floor, cdf)
+            wl, h, width = _invert(cdf, grid, uw)
+            lam[j] = wl
+            value = _sigmoid_value(coef, scale, factor, p, wl)
+            store_record(f32, i32, j, y0, y1, y2, d0, d1, d2,
+                         gw * h / (width * n) * value * area, wl, row, col)  # fmt: skip
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -539,18 +546,82 @@ def _scatter(pos, src, dst):  # pragma: no cover
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _continuous_ray(g, p, starts, nx, geo, jitter, strata, stratified):  # pragma: no cover
-    """Continuous mode's ray of generation index ``g`` in pixel ``p``: its five dimensions
-    (point, aperture point, wavelength uniform ``uw``) and :func:`ray_at` of the first four.
+def _continuous_ray(buf, i, g, p, starts, nx, geo, jitter, strata, stratified):  # pragma: no cover
+    """Continuous mode's ray of generation index ``g`` in pixel ``p``, ray ``i`` of its block
+    (``buf``, :func:`_first_passes`): its five dimensions (point, aperture point, wavelength
+    uniform ``uw``) and :func:`ray_at` of the first four.
 
     Returns ``(n_p, row, col, uw, y0, y1, y2, d0, d1, d2, G)``."""
     k = np.int64(g) - starts[p]
     n = starts[p + 1] - starts[p]
     row = p // nx
     col = p - row * nx
-    a, b, u1, u2, uw = _dims(g, k, n, p, jitter, strata, stratified, True)
+    a, b, u1, u2, uw = _block_dims(buf, i, g, k, n, jitter, strata, stratified, True)
     y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
     return n, row, col, uw, y0, y1, y2, d0, d1, d2, gw
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _pass_rows(kk, sh, mask, q, tweak, keys, out, w):  # pragma: no cover
+    """``out[i] = stratum_pass(kk[i], sh[i], mask[i], q[i], tweak[i], keys)`` for ``i < w``:
+    one loop without branches across the rays of a block, which LLVM vectorises (eight
+    64-bit lanes with AVX-512)."""
+    for i in range(w):
+        out[i] = stratum_pass(kk[i], sh[i], mask[i], q[i], tweak[i], keys)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _block_buffers():  # pragma: no cover
+    """The buffers of :func:`_first_passes`: ``k`` and :func:`stratum_setup`'s four values
+    of each ray of a block, and the five dimensions' first passes (separate arrays: the
+    vectorised loop may assume they do not overlap)."""
+    return (
+        np.empty(STRATA_BLOCK, np.uint64),
+        np.empty(STRATA_BLOCK, np.uint64),
+        np.empty(STRATA_BLOCK, np.uint64),
+        np.empty(STRATA_BLOCK, np.uint64),
+        np.empty(STRATA_BLOCK, np.uint64),
+        np.empty((5, STRATA_BLOCK), np.uint64),
+    )
+
+
+@nb.njit(cache=True, nogil=True)
+def _first_passes(gen, pix, starts, strata, j0, dims, buf):  # pragma: no cover
+    """The stratum permutations' first passes for the rays ``j0 : j0 + STRATA_BLOCK`` (of
+    those there are), into :func:`_block_buffers`: each ray's ``k``, :func:`stratum_setup`
+    of its pixel, and the first :func:`stratum_pass` of dimension ``d < dims``.  The values
+    :func:`_dims` computes ray by ray; the cycle walks follow in :func:`_block_dims`."""
+    kk, sh, mask, q, tw, first = buf
+    w = min(STRATA_BLOCK, gen.size - j0)
+    for i in range(w):
+        p = pix[j0 + i]
+        s_, m_, q_, t_ = stratum_setup(starts[p + 1] - starts[p], p)
+        kk[i] = np.uint64(np.int64(gen[j0 + i]) - starts[p])
+        sh[i] = s_
+        mask[i] = m_
+        q[i] = q_
+        tw[i] = t_
+    for d in range(dims):
+        _pass_rows(kk, sh, mask, q, tw, strata[d], first[d], w)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _block_dims(buf, i, g, k, n, jitter, strata, stratified, five):  # pragma: no cover
+    """:func:`_dims` of ray ``i`` of a block whose first passes :func:`_first_passes` made:
+    the same values."""
+    xa, xb, x1, x2, xw = uniform5(jitter, g, five)
+    if not stratified:
+        return xa, xb, x1, x2, xw
+    if n <= 1:
+        return (k + xa) / n, (k + xb) / n, (k + x1) / n, (k + x2) / n, (k + xw) / n
+    first = buf[5]
+    sh, mask, q, tw = buf[1][i], buf[2][i], buf[3][i], buf[4][i]
+    s0 = stratum_finish(first[0, i], n, sh, mask, q, tw, strata[0])
+    s1 = stratum_finish(first[1, i], n, sh, mask, q, tw, strata[1])
+    s2 = stratum_finish(first[2, i], n, sh, mask, q, tw, strata[2])
+    s3 = stratum_finish(first[3, i], n, sh, mask, q, tw, strata[3])
+    s4 = stratum_finish(first[4, i], n, sh, mask, q, tw, strata[4]) if five else k
+    return (s0 + xa) / n, (s1 + xb) / n, (s2 + x1) / n, (s3 + x2) / n, (s4 + xw) / n
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -620,36 +691,43 @@ def _banded(
     i32,
 ):  # pragma: no cover
     nb_ = centres.size
-    for j in range(gen.size):
-        g = gen[j]
-        p = pix[j]
-        k = np.int64(g) - starts[p]
-        n = starts[p + 1] - starts[p]
-        t = trow[j]
-        band = 0
-        while band < nb_ - 1 and k >= cum[t, band]:
-            band += 1
-        row = p // nx
-        col = p - row * nx
-        # Try 0: the stratified point; then counter-keyed fresh uniforms until accepted.
-        a, b, u1, u2, _ = _dims(g, k, n, p, jitter, strata, stratified, False)
-        bound = _g_bound(geo, row, col)
-        y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
-        tries = 0
-        while (
-            uniform(accept, mix64(g + np.uint64(tries) * np.uint64(0x9E3779B97F4A7C15))) * bound
-            >= gw
-        ):
-            tries += 1
-            if tries >= MAX_TRIES:
-                break
-            key = hash64(retry, np.uint64(tries))
-            a = uniform(key ^ jitter[0], g)
-            b = uniform(key ^ jitter[1], g)
-            u1 = uniform(key ^ jitter[2], g)
-            u2 = uniform(key ^ jitter[3], g)
+    buf = _block_buffers()
+    for j0 in range(0, gen.size, STRATA_BLOCK):
+        if stratified:
+            _first_passes(gen, pix, starts, strata, j0, 4, buf)
+        for j in range(j0, min(gen.size, j0 + STRATA_BLOCK)):
+            i = j - j0
+            g = gen[j]
+            p = pix[j]
+            k = np.int64(g) - starts[p]
+            n = starts[p + 1] - starts[p]
+            t = trow[j]
+            band = 0
+            while band < nb_ - 1 and k >= cum[t, band]:
+                band += 1
+            row = p // nx
+            col = p - row * nx
+            # Try 0: the stratified point; then counter-keyed fresh uniforms until accepted.
+            a, b, u1, u2, _ = _block_dims(buf, i, g, k, n, jitter, strata, stratified, False)
+            bound = _g_bound(geo, row, col)
             y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
-        store_record(f32, i32, j, y0, y1, y2, d0, d1, d2, flux[t, band], centres[band], row, col)
+            tries = 0
+            while (
+                uniform(accept, mix64(g + np.uint64(tries) * np.uint64(0x9E3779B97F4A7C15))) * bound
+                >= gw
+            ):
+                tries += 1
+                if tries >= MAX_TRIES:
+                    break
+                key = hash64(retry, np.uint64(tries))
+                a = uniform(key ^ jitter[0], g)
+                b = uniform(key ^ jitter[1], g)
+                u1 = uniform(key ^ jitter[2], g)
+                u2 = uniform(key ^ jitter[3], g)
+                y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
+            store_record(
+                f32, i32, j, y0, y1, y2, d0, d1, d2, flux[t, band], centres[band], row, col
+            )
 
 
 @nb.njit(cache=True, nogil=True)
@@ -712,15 +790,19 @@ def _corrected_flux(
 def _continuous(
     gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cdf, grid, lam, weight, f32, i32
 ):  # pragma: no cover
-    for j in range(gen.size):
-        n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
-            gen[j], pix[j], starts, nx, geo, jitter, strata, stratified
-        )
-        wl, h, width = _invert(cdf[trow[j]], grid, uw)
-        lam[j] = wl
-        # G/(n·q) with q = width/h; the caller multiplies by L_p(λ)·A_p and writes the flux.
-        weight[j] = gw * h / (width * n)
-        store_record(f32, i32, j, y0, y1, y2, d0, d1, d2, 0.0, wl, row, col)
+    buf = _block_buffers()
+    for j0 in range(0, gen.size, STRATA_BLOCK):
+        if stratified:
+            _first_passes(gen, pix, starts, strata, j0, 5, buf)
+        for j in range(j0, min(gen.size, j0 + STRATA_BLOCK)):
+            n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
+                buf, j - j0, gen[j], pix[j], starts, nx, geo, jitter, strata, stratified
+            )
+            wl, h, width = _invert(cdf[trow[j]], grid, uw)
+            lam[j] = wl
+            # G/(n·q), q = width/h; the caller multiplies by L_p(λ)·A_p and writes the flux.
+            weight[j] = gw * h / (width * n)
+            store_record(f32, i32, j, y0, y1, y2, d0, d1, d2, 0.0, wl, row, col)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
