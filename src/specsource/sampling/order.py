@@ -200,14 +200,29 @@ def round_keys(seed: int, frame: int, purpose: int, dimension: int, rounds: int)
     return np.array([stream_key(base, r, purpose, dimension) for r in range(rounds)], np.uint64)
 
 
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _file_passes(start, m, s, mask, q, keys, out):  # pragma: no cover
+    """``out[j]``: the first :func:`feistel_pass` of file position ``start + j``, ``j < m``:
+    one loop without branches, which LLVM vectorises (eight 64-bit lanes with AVX-512)."""
+    zero = np.uint64(0)
+    for j in range(m):
+        out[j] = feistel_pass(np.uint64(start + j), s, mask, q, zero, keys, FILE_ROUNDS)
+
+
 @nb.njit(cache=True, nogil=True, inline="always")
 def permute_range(start, stop, n, keys, out):  # pragma: no cover
-    """``out[j] = π(start + j)`` for the file positions ``start:stop`` (numba)."""
+    """``out[j] = π(start + j)`` for the file positions ``start:stop`` (numba):
+    :func:`feistel_walk` of each, its first passes vectorised (:func:`_file_passes`), the
+    rare cycle walks after."""
     s, mask, q = radix_setup(n)
     nn = np.uint64(n)
     zero = np.uint64(0)
+    _file_passes(start, stop - start, s, mask, q, keys, out)
     for j in range(stop - start):
-        out[j] = feistel_walk(np.uint64(start + j), nn, s, mask, q, zero, keys, FILE_ROUNDS)
+        x = out[j]
+        while x >= nn:
+            x = feistel_pass(x, s, mask, q, zero, keys, FILE_ROUNDS)
+        out[j] = x
 
 
 @dataclass(frozen=True, eq=False)
