@@ -209,9 +209,10 @@ def test_the_stratum_passes_are_the_feistel_walk_and_the_five_dims_its_calls():
 
 @pytest.mark.slow  # compiles a test kernel (about 5 s); the goldens hold the bytes meanwhile
 def test_the_kernels_block_passes_give_the_dims_of_each_ray():
-    """The kernels compute the first stratum passes of a block of rays in one vectorised
-    loop per dimension (``_first_passes``) and finish each ray (``_block_dims``): the values
-    of ``_dims`` ray by ray, for pixels of 1 to 4099 rays, in blocks cut anywhere."""
+    """The kernels compute the dimensions of a block of rays at a time (``_block_dims``:
+    vectorised loops across the rays, the cycle walks ray by ray): the values of ``_dims``
+    ray by ray, for pixels of 1 to 4099 rays, in blocks cut anywhere, with and without
+    the fifth dimension and the strata."""
     import numba as nb
 
     from specsource.sampling.order import STRATUM_ROUNDS, round_keys
@@ -220,20 +221,19 @@ def test_the_kernels_block_passes_give_the_dims_of_each_ray():
         _block_buffers,
         _block_dims,
         _dims,
-        _first_passes,
     )
 
     @nb.njit
-    def both(gen, pix, starts, jitter, strata, five, out):
+    def both(gen, pix, starts, jitter, strata, stratified, five, out):
         buf = _block_buffers()
         for j0 in range(0, gen.size, STRATA_BLOCK):
-            _first_passes(gen, pix, starts, strata, j0, 5 if five else 4, buf)
+            _block_dims(gen, pix, starts, jitter, strata, stratified, five, j0, buf)
             for j in range(j0, min(gen.size, j0 + STRATA_BLOCK)):
                 p = pix[j]
                 k = np.int64(gen[j]) - starts[p]
                 n = starts[p + 1] - starts[p]
-                out[j, 0, :] = _block_dims(buf, j - j0, gen[j], k, n, jitter, strata, True, five)
-                out[j, 1, :] = _dims(gen[j], k, n, p, jitter, strata, True, five)
+                out[j, 0, :] = buf[8][:, j - j0]
+                out[j, 1, :] = _dims(gen[j], k, n, p, jitter, strata, stratified, five)
 
     counts = np.array([1, 2, 3, 150, 1000, 4099, 5, 64])
     starts = np.concatenate([[0], np.cumsum(counts)])
@@ -242,8 +242,10 @@ def test_the_kernels_block_passes_give_the_dims_of_each_ray():
     pix = np.searchsorted(starts, gen.astype(np.int64), side="right") - 1
     strata = np.stack([round_keys(9, 0, 4, d, STRATUM_ROUNDS) for d in range(5)])
     jitter = np.array([stream_key(9, 0, 0, d) for d in range(5)], np.uint64)
-    for five in (True, False):
-        out = np.empty((gen.size, 2, 5))
-        both(gen, pix, starts, jitter, strata, five, out)
-        np.testing.assert_array_equal(out[:, 0], out[:, 1])
-        assert np.all((out[:, 0, :4] >= 0) & (out[:, 0, :4] < 1))
+    for stratified in (True, False):
+        for five in (True, False):
+            out = np.empty((gen.size, 2, 5))
+            both(gen, pix, starts, jitter, strata, stratified, five, out)
+            used = 5 if five else 4  # without the fifth, _dims's is unused (k/n, or 0)
+            np.testing.assert_array_equal(out[:, 0, :used], out[:, 1, :used])
+            assert np.all((out[:, 0, :used] >= 0) & (out[:, 0, :used] < 1))

@@ -422,8 +422,8 @@ def _sigmoid_inputs(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray] | N
 
 #: Pixel CDFs a sigmoid generator keeps (per range, direct-mapped by pixel index).
 CDF_SLOTS = 256
-#: Rays per block of the kernels' stratum passes (:func:`_first_passes`): the block's
-#: first passes are one loop per dimension across its rays, which LLVM vectorises.
+#: Rays per block of the kernels' dimensions (:func:`_block_dims`): loops across the
+#: block's rays, which LLVM vectorises.
 STRATA_BLOCK = 512
 #: The 1 nm table of a sigmoid model's factor covers these wavelengths (the models' domain).
 FACTOR_START_NM, FACTOR_STOP_NM = 360.0, 830.0
@@ -478,13 +478,13 @@ def _continuous_sigmoid(
     for c in range(m):
         fn[c] = _factor_at(factor, grid[c])
     buf = _block_buffers()
+    dims = buf[8]
     for j0 in range(0, gen.size, STRATA_BLOCK):
-        if stratified:
-            _first_passes(gen, pix, starts, strata, j0, 5, buf)
+        _block_dims(gen, pix, starts, jitter, strata, stratified, True, j0, buf)
         for j in range(j0, min(gen.size, j0 + STRATA_BLOCK)):
             p = pix[j]
             n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
-                buf, j - j0, gen[j], p, starts, nx, geo, jitter, strata, stratified
+                dims, j - j0, p, starts, nx, geo
             )
             slot = p % CDF_SLOTS
             cdf = cache[slot]
@@ -546,82 +546,98 @@ def _scatter(pos, src, dst):  # pragma: no cover
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _continuous_ray(buf, i, g, p, starts, nx, geo, jitter, strata, stratified):  # pragma: no cover
-    """Continuous mode's ray of generation index ``g`` in pixel ``p``, ray ``i`` of its block
-    (``buf``, :func:`_first_passes`): its five dimensions (point, aperture point, wavelength
-    uniform ``uw``) and :func:`ray_at` of the first four.
+def _continuous_ray(dims, i, p, starts, nx, geo):  # pragma: no cover
+    """Continuous mode's ray in pixel ``p``, ray ``i`` of its block (``dims``, from
+    :func:`_block_dims`): its pixel, the wavelength uniform ``uw`` and :func:`ray_at` of
+    the point and aperture dimensions.
 
     Returns ``(n_p, row, col, uw, y0, y1, y2, d0, d1, d2, G)``."""
-    k = np.int64(g) - starts[p]
     n = starts[p + 1] - starts[p]
     row = p // nx
     col = p - row * nx
-    a, b, u1, u2, uw = _block_dims(buf, i, g, k, n, jitter, strata, stratified, True)
-    y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
-    return n, row, col, uw, y0, y1, y2, d0, d1, d2, gw
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _pass_rows(kk, sh, mask, q, tweak, keys, out, w):  # pragma: no cover
-    """``out[i] = stratum_pass(kk[i], sh[i], mask[i], q[i], tweak[i], keys)`` for ``i < w``:
-    one loop without branches across the rays of a block, which LLVM vectorises (eight
-    64-bit lanes with AVX-512)."""
-    for i in range(w):
-        out[i] = stratum_pass(kk[i], sh[i], mask[i], q[i], tweak[i], keys)
+    y0, y1, y2, d0, d1, d2, gw = ray_at(
+        geo, row, col, dims[0, i], dims[1, i], dims[2, i], dims[3, i]
+    )
+    return n, row, col, dims[4, i], y0, y1, y2, d0, d1, d2, gw
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
 def _block_buffers():  # pragma: no cover
-    """The buffers of :func:`_first_passes`: ``k`` and :func:`stratum_setup`'s four values
-    of each ray of a block, and the five dimensions' first passes (separate arrays: the
-    vectorised loop may assume they do not overlap)."""
+    """The buffers of :func:`_block_dims` (separate arrays: its vectorised loops may assume
+    they do not overlap): each ray's ``k``, ``n`` and :func:`stratum_setup` of its pixel,
+    the strata (first passes, then walked) and the dimensions (jitters, then
+    ``(σ_d(k) + ξ_d)/n``)."""
+    b = STRATA_BLOCK
     return (
-        np.empty(STRATA_BLOCK, np.uint64),
-        np.empty(STRATA_BLOCK, np.uint64),
-        np.empty(STRATA_BLOCK, np.uint64),
-        np.empty(STRATA_BLOCK, np.uint64),
-        np.empty(STRATA_BLOCK, np.uint64),
-        np.empty((5, STRATA_BLOCK), np.uint64),
+        np.empty(b, np.uint64),
+        np.empty(b, np.int64),
+        np.empty(b, np.uint64),
+        np.empty(b, np.uint64),
+        np.empty(b, np.uint64),
+        np.empty(b, np.uint64),
+        np.empty((5, b), np.uint64),
+        np.empty((5, b), np.int64),
+        np.empty((5, b)),
     )
 
 
 @nb.njit(cache=True, nogil=True)
-def _first_passes(gen, pix, starts, strata, j0, dims, buf):  # pragma: no cover
-    """The stratum permutations' first passes for the rays ``j0 : j0 + STRATA_BLOCK`` (of
-    those there are), into :func:`_block_buffers`: each ray's ``k``, :func:`stratum_setup`
-    of its pixel, and the first :func:`stratum_pass` of dimension ``d < dims``.  The values
-    :func:`_dims` computes ray by ray; the cycle walks follow in :func:`_block_dims`."""
-    kk, sh, mask, q, tw, first = buf
+def _block_dims(gen, pix, starts, jitter, strata, stratified, five, j0, buf):  # pragma: no cover
+    """The dimensions of the rays ``j0 : j0 + STRATA_BLOCK`` (of those there are) into
+    ``buf[8][d, i]``: :func:`_dims` of each ray, the same values, a block at a time.  The
+    jitters, the permutations' first passes and the divisions are loops without branches
+    across the block's rays, which LLVM vectorises (eight 64-bit lanes with AVX-512); the
+    rare cycle walks run ray by ray in between.  (A pixel of one ray: its stratum is
+    0 = ``k``, as :func:`_dims` takes it.)  Without ``five``, dimension 4 stays 0."""
+    kk, nn, sh, mask, q, tw, first, strat, dims = buf
     w = min(STRATA_BLOCK, gen.size - j0)
+    _jitter_rows(gen, j0, w, jitter, five, dims)
+    if not stratified:
+        return
     for i in range(w):
         p = pix[j0 + i]
-        s_, m_, q_, t_ = stratum_setup(starts[p + 1] - starts[p], p)
+        n = starts[p + 1] - starts[p]
+        s_, m_, q_, t_ = stratum_setup(n, p)
         kk[i] = np.uint64(np.int64(gen[j0 + i]) - starts[p])
+        nn[i] = n
         sh[i] = s_
         mask[i] = m_
         q[i] = q_
         tw[i] = t_
-    for d in range(dims):
+    for d in range(5 if five else 4):
         _pass_rows(kk, sh, mask, q, tw, strata[d], first[d], w)
+        keys = strata[d]
+        fd = first[d]
+        sd = strat[d]
+        for i in range(w):
+            sd[i] = stratum_finish(fd[i], nn[i], sh[i], mask[i], q[i], tw[i], keys)
+        _divide_rows(sd, dims[d], nn, w)
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
-def _block_dims(buf, i, g, k, n, jitter, strata, stratified, five):  # pragma: no cover
-    """:func:`_dims` of ray ``i`` of a block whose first passes :func:`_first_passes` made:
-    the same values."""
-    xa, xb, x1, x2, xw = uniform5(jitter, g, five)
-    if not stratified:
-        return xa, xb, x1, x2, xw
-    if n <= 1:
-        return (k + xa) / n, (k + xb) / n, (k + x1) / n, (k + x2) / n, (k + xw) / n
-    first = buf[5]
-    sh, mask, q, tw = buf[1][i], buf[2][i], buf[3][i], buf[4][i]
-    s0 = stratum_finish(first[0, i], n, sh, mask, q, tw, strata[0])
-    s1 = stratum_finish(first[1, i], n, sh, mask, q, tw, strata[1])
-    s2 = stratum_finish(first[2, i], n, sh, mask, q, tw, strata[2])
-    s3 = stratum_finish(first[3, i], n, sh, mask, q, tw, strata[3])
-    s4 = stratum_finish(first[4, i], n, sh, mask, q, tw, strata[4]) if five else k
-    return (s0 + xa) / n, (s1 + xb) / n, (s2 + x1) / n, (s3 + x2) / n, (s4 + xw) / n
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _pass_rows(kk, sh, mask, q, tweak, keys, out, w):  # pragma: no cover
+    """``out[i] = stratum_pass(kk[i], sh[i], mask[i], q[i], tweak[i], keys)``, ``i < w``."""
+    for i in range(w):
+        out[i] = stratum_pass(kk[i], sh[i], mask[i], q[i], tweak[i], keys)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _jitter_rows(gen, j0, w, jitter, five, dims):  # pragma: no cover
+    """``dims[:, i] = uniform5(jitter, gen[j0 + i], five)``, ``i < w``."""
+    for i in range(w):
+        xa, xb, x1, x2, xw = uniform5(jitter, gen[j0 + i], five)
+        dims[0, i] = xa
+        dims[1, i] = xb
+        dims[2, i] = x1
+        dims[3, i] = x2
+        dims[4, i] = xw
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _divide_rows(s, x, n, w):  # pragma: no cover
+    """``x[i] = (s[i] + x[i]) / n[i]``, ``i < w``: a stratum and its jitter, scaled."""
+    for i in range(w):
+        x[i] = (s[i] + x[i]) / n[i]
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -692,15 +708,14 @@ def _banded(
 ):  # pragma: no cover
     nb_ = centres.size
     buf = _block_buffers()
+    dims = buf[8]
     for j0 in range(0, gen.size, STRATA_BLOCK):
-        if stratified:
-            _first_passes(gen, pix, starts, strata, j0, 4, buf)
+        _block_dims(gen, pix, starts, jitter, strata, stratified, False, j0, buf)
         for j in range(j0, min(gen.size, j0 + STRATA_BLOCK)):
             i = j - j0
             g = gen[j]
             p = pix[j]
             k = np.int64(g) - starts[p]
-            n = starts[p + 1] - starts[p]
             t = trow[j]
             band = 0
             while band < nb_ - 1 and k >= cum[t, band]:
@@ -708,7 +723,7 @@ def _banded(
             row = p // nx
             col = p - row * nx
             # Try 0: the stratified point; then counter-keyed fresh uniforms until accepted.
-            a, b, u1, u2, _ = _block_dims(buf, i, g, k, n, jitter, strata, stratified, False)
+            a, b, u1, u2 = dims[0, i], dims[1, i], dims[2, i], dims[3, i]
             bound = _g_bound(geo, row, col)
             y0, y1, y2, d0, d1, d2, gw = ray_at(geo, row, col, a, b, u1, u2)
             tries = 0
@@ -791,12 +806,12 @@ def _continuous(
     gen, pix, trow, starts, nx, geo, jitter, strata, stratified, cdf, grid, lam, weight, f32, i32
 ):  # pragma: no cover
     buf = _block_buffers()
+    dims = buf[8]
     for j0 in range(0, gen.size, STRATA_BLOCK):
-        if stratified:
-            _first_passes(gen, pix, starts, strata, j0, 5, buf)
+        _block_dims(gen, pix, starts, jitter, strata, stratified, True, j0, buf)
         for j in range(j0, min(gen.size, j0 + STRATA_BLOCK)):
             n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
-                buf, j - j0, gen[j], pix[j], starts, nx, geo, jitter, strata, stratified
+                dims, j - j0, pix[j], starts, nx, geo
             )
             wl, h, width = _invert(cdf[trow[j]], grid, uw)
             lam[j] = wl
