@@ -479,9 +479,11 @@ def _continuous_sigmoid(
         fn[c] = _factor_at(factor, grid[c])
     buf = _block_buffers()
     dims = buf[8]
+    weight = np.empty(STRATA_BLOCK)
     for j0 in range(0, gen.size, STRATA_BLOCK):
         _block_dims(gen, pix, starts, jitter, strata, stratified, True, j0, buf)
-        for j in range(j0, min(gen.size, j0 + STRATA_BLOCK)):
+        j1 = min(gen.size, j0 + STRATA_BLOCK)
+        for j in range(j0, j1):
             p = pix[j]
             n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
                 dims, j - j0, p, starts, nx, geo
@@ -495,9 +497,18 @@ def _continuous_sigmoid(
                 _cdf_of(val, grid, floor, cdf)
             wl, h, width = _invert(cdf, grid, uw)
             lam[j] = wl
-            value = _sigmoid_value(coef, scale, factor, p, wl)
-            store_record(f32, i32, j, y0, y1, y2, d0, d1, d2,
-                         gw * h / (width * n) * value * area, wl, row, col)  # fmt: skip
+            weight[j - j0] = gw * h / (width * n)
+            store_record(f32, i32, j, y0, y1, y2, d0, d1, d2, 0.0, wl, row, col)
+        # L_p(λ) of the block's rays and their flux: a loop LLVM vectorises
+        _sigmoid_flux(pix, lam, weight, coef, scale, factor, area, j0, j1, f32)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _sigmoid_flux(pix, lam, weight, coef, scale, factor, area, j0, j1, f32):  # pragma: no cover
+    """``f32[j, 6] = G/(n_p·q(λ)) · L_p(λ) · A_p`` for the rays ``j0:j1`` (``weight[j − j0]``
+    the first factor), ``L_p`` :func:`_sigmoid_value`: the arithmetic of the ray loop."""
+    for j in range(j0, j1):
+        f32[j, 6] = weight[j - j0] * _sigmoid_value(coef, scale, factor, pix[j], lam[j]) * area
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
