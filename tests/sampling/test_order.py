@@ -217,7 +217,7 @@ def test_the_kernels_block_passes_give_the_dims_of_each_ray():
 
     from specsource.sampling.order import STRATUM_ROUNDS, round_keys
     from specsource.sampling.spectral import (
-        STRATA_BLOCK,
+        BLOCK_RAYS,
         _block_buffers,
         _block_dims,
         _dims,
@@ -226,9 +226,9 @@ def test_the_kernels_block_passes_give_the_dims_of_each_ray():
     @nb.njit
     def both(gen, pix, starts, jitter, strata, stratified, five, out):
         buf = _block_buffers()
-        for j0 in range(0, gen.size, STRATA_BLOCK):
+        for j0 in range(0, gen.size, BLOCK_RAYS):
             _block_dims(gen, pix, starts, jitter, strata, stratified, five, j0, buf)
-            for j in range(j0, min(gen.size, j0 + STRATA_BLOCK)):
+            for j in range(j0, min(gen.size, j0 + BLOCK_RAYS)):
                 p = pix[j]
                 k = np.int64(gen[j]) - starts[p]
                 n = starts[p + 1] - starts[p]

@@ -424,7 +424,7 @@ def _sigmoid_inputs(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray] | N
 CDF_SLOTS = 256
 #: Rays per block of the kernels' dimensions (:func:`_block_dims`): loops across the
 #: block's rays, which LLVM vectorises.
-STRATA_BLOCK = 512
+BLOCK_RAYS = 512
 #: The 1 nm table of a sigmoid model's factor covers these wavelengths (the models' domain).
 FACTOR_START_NM, FACTOR_STOP_NM = 360.0, 830.0
 
@@ -479,10 +479,10 @@ def _continuous_sigmoid(
         fn[c] = _factor_at(factor, grid[c])
     buf = _block_buffers()
     dims = buf[8]
-    weight = np.empty(STRATA_BLOCK)
-    for j0 in range(0, gen.size, STRATA_BLOCK):
+    weight = np.empty(BLOCK_RAYS)
+    for j0 in range(0, gen.size, BLOCK_RAYS):
         _block_dims(gen, pix, starts, jitter, strata, stratified, True, j0, buf)
-        j1 = min(gen.size, j0 + STRATA_BLOCK)
+        j1 = min(gen.size, j0 + BLOCK_RAYS)
         for j in range(j0, j1):
             p = pix[j]
             n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
@@ -578,7 +578,7 @@ def _block_buffers():  # pragma: no cover
     they do not overlap): each ray's ``k``, ``n`` and :func:`stratum_setup` of its pixel,
     the strata (first passes, then walked) and the dimensions (jitters, then
     ``(σ_d(k) + ξ_d)/n``)."""
-    b = STRATA_BLOCK
+    b = BLOCK_RAYS
     return (
         np.empty(b, np.uint64),
         np.empty(b, np.int64),
@@ -594,14 +594,14 @@ def _block_buffers():  # pragma: no cover
 
 @nb.njit(cache=True, nogil=True)
 def _block_dims(gen, pix, starts, jitter, strata, stratified, five, j0, buf):  # pragma: no cover
-    """The dimensions of the rays ``j0 : j0 + STRATA_BLOCK`` (of those there are) into
+    """The dimensions of the rays ``j0 : j0 + BLOCK_RAYS`` (of those there are) into
     ``buf[8][d, i]``: :func:`_dims` of each ray, the same values, a block at a time.  The
     jitters, the permutations' first passes and the divisions are loops without branches
     across the block's rays, which LLVM vectorises (eight 64-bit lanes with AVX-512); the
     rare cycle walks run ray by ray in between.  (A pixel of one ray: its stratum is
     0 = ``k``, as :func:`_dims` takes it.)  Without ``five``, dimension 4 stays 0."""
     kk, nn, sh, mask, q, tw, first, strat, dims = buf
-    w = min(STRATA_BLOCK, gen.size - j0)
+    w = min(BLOCK_RAYS, gen.size - j0)
     _jitter_rows(gen, j0, w, jitter, five, dims)
     if not stratified:
         return
@@ -654,10 +654,9 @@ def _divide_rows(s, x, n, w):  # pragma: no cover
 @nb.njit(cache=True, nogil=True, inline="always")
 def _dims(g, k, n, p, jitter, strata, stratified, five):  # pragma: no cover
     """Dimensions 0–3 (and 4 if ``five``, else 0) of ray ``k`` of ``n`` in pixel ``p``:
-    ``(σ_d(k) + ξ_d)/n`` or ``ξ_d``, the jitters ``ξ`` from :func:`uniform5`.  The
-    permutations' first passes are independent straight-line code
-    (:func:`~specsource.sampling.order.stratum_pass`), which the processor overlaps; cycle
-    walking follows."""
+    ``(σ_d(k) + ξ_d)/n`` or ``ξ_d``, the jitters ``ξ`` from :func:`uniform5`, ray by ray —
+    the definition, and the tests' reference for :func:`_block_dims`, which the kernels
+    use."""
     xa, xb, x1, x2, xw = uniform5(jitter, g, five)
     if not stratified:
         return xa, xb, x1, x2, xw
@@ -720,9 +719,9 @@ def _banded(
     nb_ = centres.size
     buf = _block_buffers()
     dims = buf[8]
-    for j0 in range(0, gen.size, STRATA_BLOCK):
+    for j0 in range(0, gen.size, BLOCK_RAYS):
         _block_dims(gen, pix, starts, jitter, strata, stratified, False, j0, buf)
-        for j in range(j0, min(gen.size, j0 + STRATA_BLOCK)):
+        for j in range(j0, min(gen.size, j0 + BLOCK_RAYS)):
             i = j - j0
             g = gen[j]
             p = pix[j]
@@ -818,9 +817,9 @@ def _continuous(
 ):  # pragma: no cover
     buf = _block_buffers()
     dims = buf[8]
-    for j0 in range(0, gen.size, STRATA_BLOCK):
+    for j0 in range(0, gen.size, BLOCK_RAYS):
         _block_dims(gen, pix, starts, jitter, strata, stratified, True, j0, buf)
-        for j in range(j0, min(gen.size, j0 + STRATA_BLOCK)):
+        for j in range(j0, min(gen.size, j0 + BLOCK_RAYS)):
             n, row, col, uw, y0, y1, y2, d0, d1, d2, gw = _continuous_ray(
                 dims, j - j0, pix[j], starts, nx, geo
             )
