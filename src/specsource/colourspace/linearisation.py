@@ -458,8 +458,9 @@ def _convert(
             assert alpha01 is not None
             values = _unpremultiply(values, alpha01)
         if transfer.is_linear:
-            # a copy only where ``values`` is still the decoded array (float32 input): a
-            # half-float frame's conversion is already new memory, the later steps' own
+            # the later steps work in place: a copy where ``values`` still aliases the
+            # decoded pixels (float32 input), none where a conversion or unpremultiplying
+            # made new memory already
             lin = values.copy() if np.may_share_memory(values, colour) else values
         else:
             lin = transfer.decode_channels(values).astype(np.float32)
