@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -73,3 +76,18 @@ class KillOnce:
             with open(self.marker, "w") as fh:
                 fh.write(f"{frame} {start}:{stop} {os.getpid()}\n")
             os._exit(1)
+
+
+@contextmanager
+def inprocess_client(n_workers: int) -> Iterator[Any]:
+    """A client of a local cluster of ``n_workers`` one-thread workers in this process."""
+    import distributed
+
+    with (
+        distributed.LocalCluster(
+            processes=False, n_workers=n_workers, threads_per_worker=1, dashboard_address=":0",
+            silence_logs=50,
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):  # fmt: skip
+        yield client

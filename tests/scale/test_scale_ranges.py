@@ -15,6 +15,7 @@ from scalekit import (
     UNDERFLOW_TASK_RAYS,
     KillOnce,
     dropped_note,
+    inprocess_client,
     leftovers,
     sha,
     write_exr,
@@ -223,8 +224,6 @@ def test_every_ray_dropped_fails_the_frame_as_serially_and_leaves_nothing(
 ):
     # No physical job loses every ray at write time (the plan refuses one whose rays would all
     # be below float32's range), so the writers drop them all here, on in-process workers.
-    import distributed
-
     from specsource.formats import writer
 
     real = writer.RayWriter._prepare
@@ -234,13 +233,7 @@ def test_every_ray_dropped_fails_the_frame_as_serially_and_leaves_nothing(
     cfg = build_config({"rays": 8000, "seed": 1, "chunk-rays": 250})
     out = tmp_path / "o.sdf"
     messages = []
-    with (
-        distributed.LocalCluster(
-            processes=False, n_workers=2, threads_per_worker=1, dashboard_address=":0",
-            silence_logs=50,
-        ) as cluster,
-        distributed.Client(cluster) as client,
-    ):  # fmt: skip
+    with inprocess_client(2) as client:
         for scheduler in ("threads", client):
             with pytest.raises(SpecsourceError) as err:
                 convert_frames(

@@ -7,7 +7,7 @@ import pickle
 import sys
 
 import pytest
-from scalekit import sha
+from scalekit import inprocess_client, sha
 
 from specsource.config import build_config
 from specsource.errors import OptionError
@@ -86,16 +86,10 @@ def test_sequence_frames_do_not_depend_on_the_others(tmp_path, exr_sequence):
 def test_every_worker_is_counted_beyond_five():
     """The frames in flight are sized by the workers: all of them (``scheduler_info()``
     listed only five in some distributed releases)."""
-    distributed = pytest.importorskip("distributed")
+    pytest.importorskip("distributed")
     from specsource.scale.scheduler import n_workers
 
-    with (
-        distributed.LocalCluster(
-            processes=False, n_workers=7, threads_per_worker=1, dashboard_address=":0",
-            silence_logs=50,
-        ) as cluster,
-        distributed.Client(cluster) as client,
-    ):  # fmt: skip
+    with inprocess_client(7) as client:
         client.wait_for_workers(7)
         assert n_workers(client) == 7
 
@@ -103,7 +97,7 @@ def test_every_worker_is_counted_beyond_five():
 def test_the_frames_in_flight_follow_the_workers_as_they_come(tmp_path, exr_sequence, monkeypatch):
     """The workers are counted again while frames wait (a cluster that grows gets more
     frames at once); the files are those of the serial conversion."""
-    distributed = pytest.importorskip("distributed")
+    pytest.importorskip("distributed")
     import specsource.scale.run as run
     from specsource.scale import frame_specs
 
@@ -120,13 +114,7 @@ def test_the_frames_in_flight_follow_the_workers_as_they_come(tmp_path, exr_sequ
     (tmp_path / "serial").mkdir()
     (tmp_path / "dask").mkdir()
     convert_frames(frame_specs(pattern, tmp_path / "serial" / "r.npy"), cfg)
-    with (
-        distributed.LocalCluster(
-            processes=False, n_workers=2, threads_per_worker=1, dashboard_address=":0",
-            silence_logs=50,
-        ) as cluster,
-        distributed.Client(cluster) as client,
-    ):  # fmt: skip
+    with inprocess_client(2) as client:
         got = convert_frames(
             frame_specs(pattern, tmp_path / "dask" / "r.npy"), cfg, scheduler=client,
             task_rays=500,
