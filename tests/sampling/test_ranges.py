@@ -125,3 +125,29 @@ def test_tables_per_range_give_the_bytes_of_whole_image_tables(case, monkeypatch
     assert _bytes(job.rays()) == whole
     if bands:
         assert job.allocation.match == cached.allocation.match
+
+
+def test_each_thread_keeps_its_range_buffers_and_the_batches_are_its_own():
+    """The spectral generator reuses a thread's scratch buffers from range to range (no
+    page faults for them), never shares them between threads, and returns fresh records."""
+    import threading
+
+    job = specsource.plan(EXAMPLE, rays=4000, seed=3, chunk_rays=1000)
+    gen = job._generator
+    first = gen._scratch(1000)
+    again = gen._scratch(700)
+    assert all(np.shares_memory(a, b) for a, b in zip(first, again, strict=True))
+    assert [len(a) for a in again] == [700] * len(again)
+    other: list = []
+    t = threading.Thread(target=lambda: other.append(gen._scratch(1000)))
+    t.start()
+    t.join()
+    assert not any(np.shares_memory(a, b) for a, b in zip(first, other[0], strict=True))
+    grown = gen._scratch(3000)  # a larger range: new buffers
+    assert [len(a) for a in grown] == [3000] * len(grown)
+    b1, b2 = gen.rays(0, 1000), gen.rays(1000, 2000)
+    held = gen._scratch(1000)
+    for name in ("x_mm", "flux", "wavelength_nm", "row"):
+        assert not np.shares_memory(getattr(b1, name), getattr(b2, name))
+        assert not any(np.shares_memory(getattr(b1, name), b) for b in held)
+    assert _bytes([b1, b2]) == _bytes(specsource.plan(EXAMPLE, rays=4000, seed=3).rays(0, 2000))

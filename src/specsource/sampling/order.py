@@ -44,6 +44,7 @@ __all__ = [
     "feistel_pass",
     "feistel_walk",
     "in_file_order",
+    "locality_order_into",
     "permute_range",
     "radix_setup",
     "stratum",
@@ -177,6 +178,14 @@ def locality_order(gen, n):  # pragma: no cover
     sort into ``LOCALITY_BUCKETS``): visiting them in this order makes the per-pixel
     look-ups of a large image nearly sequential.  Only the order of the work changes,
     never a result."""
+    order = np.empty(gen.size, np.int64)
+    locality_order_into(gen, n, order)
+    return order
+
+
+@nb.njit(cache=True, nogil=True)
+def locality_order_into(gen, n, order):  # pragma: no cover
+    """:func:`locality_order` into ``order[:gen.size]`` (a buffer the caller keeps)."""
     m = gen.size
     shift = np.uint64(0)
     while (np.uint64(n) >> shift) > np.uint64(LOCALITY_BUCKETS):
@@ -186,12 +195,10 @@ def locality_order(gen, n):  # pragma: no cover
         count[np.int64(gen[j] >> shift) + 1] += 1
     for b in range(1, count.size):
         count[b] += count[b - 1]
-    order = np.empty(m, np.int64)
     for j in range(m):
         b = np.int64(gen[j] >> shift)
         order[count[b]] = j
         count[b] += 1
-    return order
 
 
 def round_keys(seed: int, frame: int, purpose: int, dimension: int, rounds: int) -> np.ndarray:

@@ -61,16 +61,16 @@ import numpy as np
 
 import specsource._numba_cache  # noqa: F401 - before the kernels: their cache stamps
 from specsource.geometry import Scene, Target
-from specsource.rays import RayBatch
+from specsource.rays import RAY_DTYPE, RayBatch
 from specsource.sampling.bands import Bands, MatchReport, integrate_bands, xyz_matched_weights
 from specsource.sampling.cells import CellIndex, find_cell
 from specsource.sampling.geometric import projected_solid_angle
-from specsource.sampling.kernels import geometry_vector, ray_at, record_views, store_record
+from specsource.sampling.kernels import geometry_vector, ray_at, store_record
 from specsource.sampling.order import (
     STRATUM_ROUNDS,
     FilePermutation,
     in_file_order,
-    locality_order,
+    locality_order_into,
     permute_range,
     round_keys,
     stratum,
@@ -262,6 +262,7 @@ class SpectralGenerator:
         self._cache = self._lit.size * width * 8 <= TABLE_BUDGET_BYTES
         self._tables: tuple[np.ndarray, np.ndarray] | None = None
         self._lock = threading.Lock()
+        self._local = threading.local()  # each generating thread's buffers (_scratch)
         self._inexact = np.zeros(self._lit.size, bool) if plan.bands is not None else None
         self._max_err = 0.0
 
@@ -345,28 +346,46 @@ class SpectralGenerator:
             return RayBatch.concatenate(parts)
         return self._rays(start, stop)
 
+    def _scratch(self, m: int) -> tuple[np.ndarray, ...]:
+        """This thread's buffers for a range of ``m`` rays, kept from range to range: fresh
+        arrays of a range's 30 MB would cost a page fault every 4 KiB (about 15 ns a ray)."""
+        local = self._local
+        have = getattr(local, "buffers", None)
+        if have is None or have[0].size < m:
+            size = max(m, 1)
+            have = (
+                np.empty(size, np.int64),  # pos
+                np.empty(size, np.uint64),  # gen
+                np.empty(size, np.int64),  # pix
+                np.empty(size, np.uint64),  # the file order's generation indices
+                np.empty(size, np.int64),  # the visit order
+                np.empty(size, RAY_DTYPE),  # records in visit order
+                np.empty(size),  # wavelengths
+            )
+            local.buffers = have
+        return tuple(b[:m] for b in have)
+
     def _rays(self, start: int, stop: int) -> RayBatch:
         m = stop - start
         # The rays in visit order (by generation index: the rays of a pixel together), and
         # each one's place in the range.  The kernels compute records in this order, with
         # sequential writes, and :func:`_scatter` puts them in file order at the end.
-        pos = np.empty(m, np.int64)
-        gen = np.empty(m, np.uint64)
-        pix = np.empty(m, np.int64)
+        pos, gen, pix, g, order, tmp, lam = self._scratch(m)
         c = self._cells
         _visit(start, stop, self.n_rays, self._order.keys,
-               c.starts, c.guide, c.bucket, pos, gen, pix)  # fmt: skip
-        tmp, f32, i32 = record_views(m)
+               c.starts, c.guide, c.bucket, pos, gen, pix, g, order)  # fmt: skip
+        width = RAY_DTYPE.itemsize // 4
+        f32, i32 = tmp.view(np.float32).reshape(m, width), tmp.view(np.int32).reshape(m, width)
         if self._sigmoid is not None:
-            self._sigmoid_rays(gen, pix, f32, i32)
+            self._sigmoid_rays(gen, pix, f32, i32, lam)
         else:
-            self._table_rays(gen, pix, f32, i32)
-        rec = np.empty(m, tmp.dtype)
+            self._table_rays(gen, pix, f32, i32, lam)
+        rec = np.empty(m, RAY_DTYPE)
         _scatter(pos, i32, rec.view(np.int32).reshape(i32.shape))
         return RayBatch.from_records(rec)
 
     def _table_rays(
-        self, gen: np.ndarray, pix: np.ndarray, f32: np.ndarray, i32: np.ndarray
+        self, gen: np.ndarray, pix: np.ndarray, f32: np.ndarray, i32: np.ndarray, lam: np.ndarray
     ) -> None:
         """Band mode, or continuous mode with per-pixel tables: the records in visit order."""
         ta, tb, trow = self._tables_for(pix)
@@ -375,7 +394,6 @@ class SpectralGenerator:
         if self._bands is not None:
             _banded(*common, ta, tb, self._centres, self._accept, self._retry, f32, i32)
             return
-        lam = np.empty(gen.size)
         weight = np.empty(gen.size)
         _continuous(*common, ta, self._grid, lam, weight, f32, i32)
         # Φ = L_p(λ)/q(λ) · A_p · G/n_p: the kernel gave G/(n_p·q); L_p(λ) from the model
@@ -390,12 +408,11 @@ class SpectralGenerator:
         f32[:, 7] = lam
 
     def _sigmoid_rays(
-        self, gen: np.ndarray, pix: np.ndarray, f32: np.ndarray, i32: np.ndarray
+        self, gen: np.ndarray, pix: np.ndarray, f32: np.ndarray, i32: np.ndarray, lam: np.ndarray
     ) -> None:
         """Continuous mode for sigmoid spectra: no tables, every ray on its own."""
         assert self._sigmoid is not None
         coef, scale, factor = self._sigmoid
-        lam = np.empty(gen.size)
         _continuous_sigmoid(
             gen, pix, self._cells.starts, self.nx, self._geo, self._jitter, self._strata,
             self._stratified, coef, scale, factor, self._grid, CDF_FLOOR,
@@ -530,15 +547,17 @@ def _invert(cdf, grid, uw):  # pragma: no cover
 
 
 @nb.njit(cache=True, nogil=True)
-def _visit(start, stop, n, pkeys, starts, guide, bucket, pos, gen, pix):  # pragma: no cover
+def _visit(
+    start, stop, n, pkeys, starts, guide, bucket, pos, gen, pix, g, order
+):  # pragma: no cover
     """The rays of file positions ``start:stop`` in visit order (:func:`locality_order`:
     by generation index, so the rays of a pixel come together and its look-ups are nearly
     sequential): ray ``i`` is file position ``start + pos[i]``, generation index ``gen[i]``,
-    in pixel ``pix[i]``.  Only the order of the work depends on it, never a result."""
+    in pixel ``pix[i]``.  Only the order of the work depends on it, never a result.
+    ``g`` and ``order`` are buffers of the range's size."""
     m = stop - start
-    g = np.empty(m, np.uint64)
     permute_range(start, stop, n, pkeys, g)
-    order = locality_order(g, n)
+    locality_order_into(g, n, order)
     for i in range(m):
         j = order[i]
         pos[i] = j
