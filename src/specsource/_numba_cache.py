@@ -59,7 +59,9 @@ def _imported(text: str, root: Path) -> set[Path]:
     return {p for p in found if p is not None}
 
 
-def sources_digest(py_file: Path, root: Path) -> str:
+def sources_digest(
+    py_file: Path, root: Path, known: dict[Path, tuple[str, set[Path], bool]] | None = None
+) -> str:
     """SHA-256 of the sources a module's kernels may depend on: the module, the
     specsource modules it imports, and in turn those imported by the imported modules
     that hold numba code (whose inlined functions and frozen constants reach its kernels).
@@ -70,32 +72,36 @@ def sources_digest(py_file: Path, root: Path) -> str:
         A module of the package.
     root
         The package's folder (``specsource/``).
+    known
+        Files already read, by path: their text, the modules they import and whether they
+        hold numba code (filled in; default: read every file anew).
 
     Returns
     -------
     str
         Hex digest over the root-relative names and contents of those files.
     """
-    texts: dict[Path, str] = {}
+    known = {} if known is None else known
 
-    def text(path: Path) -> str:
-        if path not in texts:
-            texts[path] = path.read_text(encoding="utf-8")
-        return texts[path]
+    def read(path: Path) -> tuple[str, set[Path], bool]:
+        if path not in known:
+            text = path.read_text(encoding="utf-8")
+            known[path] = (text, _imported(text, root), _NUMBA.search(text) is not None)
+        return known[path]
 
     todo = [py_file]
     seen = {py_file}
     while todo:
-        for dep in _imported(text(todo.pop()), root):
+        for dep in read(todo.pop())[1]:
             if dep not in seen:
                 seen.add(dep)
-                if _NUMBA.search(text(dep)):
+                if read(dep)[2]:
                     todo.append(dep)
     h = hashlib.sha256()
     for dep in sorted(seen):
         h.update(dep.relative_to(root).as_posix().encode())
         h.update(b"\0")
-        h.update(text(dep).encode())
+        h.update(read(dep)[0].encode())
         h.update(b"\0")
     return h.hexdigest()
 
@@ -113,7 +119,12 @@ def dependency_digest(py_file: str) -> str:
     -------
     str
     """
-    return sources_digest(Path(py_file).resolve(), _PACKAGE)
+    return sources_digest(Path(py_file).resolve(), _PACKAGE, _KNOWN)
+
+
+#: The package's sources read so far in this process: the kernel modules share most of
+#: their dependencies (order.py, rng.py, kernels.py …), read and parsed once.
+_KNOWN: dict[Path, tuple[str, set[Path], bool]] = {}
 
 
 def _inside(py_file: str) -> bool:

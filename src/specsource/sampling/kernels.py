@@ -15,7 +15,7 @@ import specsource._numba_cache  # noqa: F401 - before the kernels: their cache s
 from specsource.geometry import Scene, Target
 from specsource.rays import RAY_DTYPE
 
-__all__ = ["GEO_SIZE", "geometry_vector", "ray_at", "record_views", "store_record"]
+__all__ = ["GEO_SIZE", "geometry_vector", "ray_at", "record_views", "record_words", "store_record"]
 
 #: Length of the packed geometry vector (see :func:`geometry_vector`).
 GEO_SIZE = 37
@@ -64,8 +64,14 @@ def geometry_vector(scene: Scene, target: Target, nx: int, ny: int) -> np.ndarra
 def record_views(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """An empty ray record array and its ``(n, 10)`` float32 and int32 views."""
     rec = np.empty(n, RAY_DTYPE)
+    return (rec, *record_words(rec))
+
+
+def record_words(rec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The ``(n, 10)`` float32 and int32 views of a ray record array (of :data:`RAY_DTYPE`)."""
     width = RAY_DTYPE.itemsize // 4
-    return rec, rec.view(np.float32).reshape(n, width), rec.view(np.int32).reshape(n, width)
+    n = rec.shape[0]
+    return rec.view(np.float32).reshape(n, width), rec.view(np.int32).reshape(n, width)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")

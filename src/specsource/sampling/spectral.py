@@ -65,7 +65,13 @@ from specsource.rays import RAY_DTYPE, RayBatch
 from specsource.sampling.bands import Bands, MatchReport, integrate_bands, xyz_matched_weights
 from specsource.sampling.cells import CellIndex, find_cell
 from specsource.sampling.geometric import projected_solid_angle
-from specsource.sampling.kernels import geometry_vector, ray_at, store_record
+from specsource.sampling.kernels import (
+    geometry_vector,
+    ray_at,
+    record_views,
+    record_words,
+    store_record,
+)
 from specsource.sampling.order import (
     STRATUM_ROUNDS,
     FilePermutation,
@@ -374,14 +380,13 @@ class SpectralGenerator:
         c = self._cells
         _visit(start, stop, self.n_rays, self._order.keys,
                c.starts, c.guide, c.bucket, pos, gen, pix, g, order)  # fmt: skip
-        width = RAY_DTYPE.itemsize // 4
-        f32, i32 = tmp.view(np.float32).reshape(m, width), tmp.view(np.int32).reshape(m, width)
+        f32, i32 = record_words(tmp)
         if self._sigmoid is not None:
             self._sigmoid_rays(gen, pix, f32, i32, lam)
         else:
             self._table_rays(gen, pix, f32, i32, lam)
-        rec = np.empty(m, RAY_DTYPE)
-        _scatter(pos, i32, rec.view(np.int32).reshape(i32.shape))
+        rec, _, out = record_views(m)  # fresh: the batch leaves with it
+        _scatter(pos, i32, out)
         return RayBatch.from_records(rec)
 
     def _table_rays(

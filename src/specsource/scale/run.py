@@ -308,15 +308,16 @@ class _Run:
         owner: dict[str, tuple[int, str, int]] = {}  # future key -> (frame index, kind, range)
         ac = as_completed()
 
-        counted = [-float("inf"), 2]  # when the workers were last counted, and the window
+        counted_at, window = -float("inf"), 2  # when the workers were last counted
 
         def start_next() -> None:
             # Two frames in flight per worker, the workers counted again at most every
             # WORKER_RECOUNT_S (an adaptive or batch-queue cluster gains them as it runs).
+            nonlocal counted_at, window
             now = time.perf_counter()
-            if queue and now - counted[0] >= WORKER_RECOUNT_S:
-                counted[:] = [now, max(2, 2 * n_workers(client))]
-            while queue and len(live) < counted[1]:
+            if queue and now - counted_at >= WORKER_RECOUNT_S:
+                counted_at, window = now, max(2, 2 * n_workers(client))
+            while queue and len(live) < window:
                 index, spec = queue.pop()
                 fr = _Frame(index, spec, self.fmts[index], time.perf_counter())
                 fr.plan = client.submit(

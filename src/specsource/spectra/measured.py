@@ -47,6 +47,7 @@ __all__ = [
     "MeasuredSpectra",
     "hat_matrix",
     "hat_product_integrals",
+    "hat_weights",
     "measured_image",
     "measured_scene_window",
 ]
@@ -57,6 +58,43 @@ CUBE_BUDGET_BYTES = 1 << 30
 _BLOCK = 1 << 15
 #: The white reflector's luminance of a reflectance cube when none is given, cd/m² (DESIGN §5).
 DEFAULT_WHITE_CD_M2 = 100.0
+
+
+def hat_weights(
+    knots_nm: npt.ArrayLike, wavelengths_nm: npt.ArrayLike
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The two non-zero hats at each wavelength: ``h_lo(λ) = a`` and ``h_{lo+1}(λ) = b``.
+
+    Parameters
+    ----------
+    knots_nm : (K,) array_like
+        Strictly increasing sample wavelengths.
+    wavelengths_nm : (m,) array_like
+        Where to evaluate.
+
+    Returns
+    -------
+    lo : (m,) ndarray of int64
+        The lower knot (``lo + 1 < K`` wherever ``b`` is non-zero).
+    a, b : (m,) ndarray of float64
+        Linear interpolation's weights, both zero outside the knots (a single knot:
+        ``a = 1`` at it).
+    """
+    x = np.asarray(knots_nm, np.float64)
+    wl = np.asarray(wavelengths_nm, np.float64).reshape(-1)
+    lo = np.zeros(wl.size, np.int64)
+    a = np.zeros(wl.size)
+    b = np.zeros(wl.size)
+    if x.size == 1:
+        a[wl == x[0]] = 1.0
+        return lo, a, b
+    j = np.clip(np.searchsorted(x, wl, side="right") - 1, 0, x.size - 2)
+    t = (wl - x[j]) / (x[j + 1] - x[j])
+    inside = (wl >= x[0]) & (wl <= x[-1])
+    lo[:] = j
+    a[inside] = 1.0 - t[inside]
+    b[inside] = t[inside]
+    return lo, a, b
 
 
 def hat_matrix(knots_nm: npt.ArrayLike, wavelengths_nm: npt.ArrayLike) -> np.ndarray:
@@ -73,18 +111,13 @@ def hat_matrix(knots_nm: npt.ArrayLike, wavelengths_nm: npt.ArrayLike) -> np.nda
     -------
     (m, K) ndarray of float64
     """
-    x = np.asarray(knots_nm, np.float64)
-    wl = np.asarray(wavelengths_nm, np.float64).reshape(-1)
-    out = np.zeros((wl.size, x.size))
-    if x.size == 1:
-        out[wl == x[0], 0] = 1.0
-        return out
-    j = np.clip(np.searchsorted(x, wl, side="right") - 1, 0, x.size - 2)
-    t = (wl - x[j]) / (x[j + 1] - x[j])
-    inside = (wl >= x[0]) & (wl <= x[-1])
-    r = np.flatnonzero(inside)
-    out[r, j[r]] = 1.0 - t[r]
-    out[r, j[r] + 1] += t[r]
+    k = np.asarray(knots_nm).size
+    lo, a, b = hat_weights(knots_nm, wavelengths_nm)
+    out = np.zeros((lo.size, k))
+    rows = np.arange(lo.size)
+    out[rows, lo] = a
+    if k > 1:
+        out[rows, lo + 1] += b
     return out
 
 
@@ -333,20 +366,8 @@ class MeasuredSpectra:
         # hat matrix: its rounding of a row would depend on the number of rows).
         from specsource.spectra._kernels import hat_fill
 
-        x = self.wavelengths_nm
+        lo, a, b = hat_weights(self.wavelengths_nm, wl)
         f = np.asarray(self.factor(wl), np.float64)
-        lo = np.zeros(wl.size, np.int64)
-        a = np.zeros(wl.size)
-        b = np.zeros(wl.size)
-        if x.size == 1:
-            a[wl == x[0]] = 1.0
-        else:
-            j = np.clip(np.searchsorted(x, wl, side="right") - 1, 0, x.size - 2)
-            t = (wl - x[j]) / (x[j + 1] - x[j])
-            inside = (wl >= x[0]) & (wl <= x[-1])
-            lo[:] = j
-            a[inside] = 1.0 - t[inside]
-            b[inside] = t[inside]
         a *= f
         b *= f
         out = np.empty((idx.size, wl.size), np.float32)
